@@ -1,0 +1,109 @@
+"""LeafCalculator: Eq. `energy2` as an ASE calculator.
+
+    E = 𝒦/(2a) Σ_⟨ij⟩ [u_ij² − Δ_ij·g·Δ_ij]²
+
+summed once over nearest-neighbour pairs of the sheet, with the metric g
+carried in the rest lengths Δ·g·Δ (see :mod:`aseleaf.lattice`). Energies are
+in units of 𝒦a³ when positions are in units of a.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from ase.calculators.calculator import Calculator, PropertyNotImplementedError, all_changes
+
+from . import _kernels
+from .errors import InputError
+from .lattice import Lattice, SheetSpec, build_lattice
+from .metric import from_dict
+
+__all__ = ["LeafCalculator"]
+
+
+class LeafCalculator(Calculator):
+    """Energy, forces, stress and per-atom energies of a metric sheet (Eq. `energy2`).
+
+    Parameters
+    ----------
+    sheet:
+        The :class:`~aseleaf.lattice.SheetSpec` fields (nx, ny, layers,
+        geometry, period, origin, a) that fix the lattice and its bonds.
+    metric:
+        A metric's :meth:`~aseleaf.metric.Metric.todict` (or a Metric).
+    K:
+        The modulus 𝒦 (energy per volume).
+
+    The bonds are rebuilt from ``sheet`` and ``metric``, so :meth:`todict`
+    is all a trajectory needs to rebuild the calculator. Stress (Voigt, ASE
+    sign: (1/V) ∂E/∂ε) uses the cell volume; only its xx component is
+    physical for an x-periodic strip, which is what
+    ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])`` relaxes.
+    """
+
+    implemented_properties = ["energy", "free_energy", "forces", "stress", "energies"]
+    default_parameters: dict[str, Any] = {"K": 1.0, "sheet": None, "metric": None}
+    nolabel = True
+
+    def __init__(self, sheet: dict | SheetSpec | None = None, metric=None, K: float = 1.0,
+                 **kwargs):
+        if sheet is None or metric is None:
+            raise InputError("LeafCalculator needs sheet= (nx, ny, layers, ...) and metric=")
+        if isinstance(sheet, SheetSpec):
+            sheet = sheet.todict()
+        if not (isinstance(K, int | float) and K > 0):
+            raise InputError(f"K must be a positive number, got {K!r}")
+        super().__init__(sheet=dict(sheet), metric=from_dict(metric).todict(), K=float(K),
+                         **kwargs)
+
+    def set(self, **kwargs):
+        changed = super().set(**kwargs)
+        if changed and {"sheet", "metric"} & set(changed):
+            self.__dict__.pop("lattice", None)
+            self.__dict__.pop("_csr", None)
+        return changed
+
+    def todict(self) -> dict[str, Any]:
+        p = self.parameters
+        return {"sheet": dict(p["sheet"]), "metric": dict(p["metric"]), "K": p["K"]}
+
+    @cached_property
+    def lattice(self) -> Lattice:
+        """Material positions, bonds and rest lengths (built once)."""
+        spec = SheetSpec(**self.parameters["sheet"])
+        return build_lattice(spec, from_dict(self.parameters["metric"]))
+
+    @cached_property
+    def _csr(self):
+        lat = self.lattice
+        return _kernels.bond_csr(len(lat.material_i3), lat.i_b, lat.j_b, lat.shift_b)
+
+    def calculate(self, atoms=None, properties=("energy",), system_changes=all_changes):
+        super().calculate(atoms, properties, system_changes)
+        lat = self.lattice
+        n = len(lat.material_i3)
+        if len(self.atoms) != n:
+            raise InputError(f"the calculator's sheet has {n} atoms but the Atoms object has "
+                             f"{len(self.atoms)}")
+        pos_i3 = np.ascontiguousarray(self.atoms.positions, dtype=np.float64)
+        cellx_3 = (np.array(self.atoms.cell[0], dtype=np.float64) if self.atoms.pbc[0]
+                   else np.zeros(3))
+        K, a = self.parameters["K"], self.parameters["sheet"].get("a", 1.0)
+        d_b = np.empty(lat.n_bonds)
+        sum_d2, virial_6 = _kernels.bond_pass(pos_i3, cellx_3, lat.i_b, lat.j_b, lat.shift_b,
+                                              lat.rest2_b, d_b)
+        forces_i3 = np.empty((n, 3))
+        energies_i = np.empty(n)
+        _kernels.atom_pass(pos_i3, cellx_3, *self._csr, d_b, forces_i3, energies_i)
+        energy = K / (2 * a) * sum_d2
+        self.results["energy"] = energy
+        self.results["free_energy"] = energy
+        self.results["forces"] = forces_i3 * (2 * K / a)
+        self.results["energies"] = energies_i * (K / (4 * a))
+        volume = abs(self.atoms.cell.volume)
+        if volume > 0:
+            self.results["stress"] = virial_6 * (2 * K / a) / volume
+        elif "stress" in properties:
+            raise PropertyNotImplementedError("stress needs a cell with non-zero volume")

@@ -1,0 +1,178 @@
+"""TOML run configurations for ``aseleaf relax``: parsed, then validated in full.
+
+Every error in a config is collected and reported at once, before any work
+starts. Sections and keys (every key optional but the metric)::
+
+    [sheet]   geometry, nx, ny, layers, period, origin, a, K
+    [metric]  sqrt_gxx = "expression"  |  kind = ..., with that kind's keys
+    [relax]   optimizer, fmax, steps, free_period, initial, seed, noise,
+              maxstep, traj_interval
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["RunConfig", "load_config", "parse_config", "DEFAULTS"]
+
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "sheet": {"geometry": "strip", "nx": 200, "ny": 12, "layers": 2, "period": None,
+              "origin": "center", "a": 1.0, "K": 1.0},
+    "relax": {"optimizer": "FIRE", "fmax": 1e-4, "steps": 100_000, "free_period": False,
+              "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
+              "traj_interval": 10},
+}
+_TYPES = {
+    "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
+    "origin": str, "a": (int, float), "K": (int, float), "optimizer": str, "fmax": (int, float),
+    "steps": int, "free_period": bool, "initial": str, "seed": int, "noise": (int, float),
+    "maxstep": (int, float), "traj_interval": int,
+}
+
+
+@dataclass
+class RunConfig:
+    """A validated configuration: sheet and relax options with defaults filled in."""
+
+    sheet: dict[str, Any]
+    metric: dict[str, Any]
+    relax: dict[str, Any]
+    source: dict[str, Any] = field(default_factory=dict)  # as written, for summary.json
+
+    def todict(self) -> dict[str, Any]:
+        return {"sheet": self.sheet, "metric": self.metric, "relax": self.relax}
+
+    def build(self):
+        """The Atoms of this config's sheet, calculator attached."""
+        from .lattice import SheetSpec, make_sheet
+        from .metric import from_dict
+
+        s = dict(self.sheet)
+        K = s.pop("K")
+        r = self.relax
+        return make_sheet(SheetSpec(**s), from_dict(self.metric), K=K, noise=r["noise"],
+                          seed=r["seed"])
+
+
+def load_config(path: str | Path) -> RunConfig:
+    """Read and validate a TOML config file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError(f"no such config file: {str(path)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read config {str(path)!r}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{str(path)!r} is not valid TOML: {exc}") from None
+    return parse_config(data, base=path.parent)
+
+
+def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
+    """Validate a config dict, listing every problem in one :class:`InputError`."""
+    errors: list[str] = []
+    for section in sorted(set(data) - {"sheet", "metric", "relax"}):
+        errors.append(f"unknown section [{section}]; valid sections are [sheet], [metric], "
+                      "[relax]")
+    merged: dict[str, dict[str, Any]] = {}
+    for section, defaults in DEFAULTS.items():
+        given = data.get(section, {})
+        if not isinstance(given, dict):
+            errors.append(f"[{section}] must be a table, got {given!r}")
+            given = {}
+        for key in sorted(set(given) - set(defaults)):
+            errors.append(f"unknown key {section}.{key}; valid keys are "
+                          f"{', '.join(sorted(defaults))}")
+        merged[section] = {**defaults, **{k: v for k, v in given.items() if k in defaults}}
+        for key, value in given.items():
+            if key in defaults and not _type_ok(key, value):
+                errors.append(f"{section}.{key} = {value!r} should be {_type_name(key)}")
+    sheet, relax = merged["sheet"], merged["relax"]
+
+    if not any(e.startswith("sheet.") for e in errors):
+        from .lattice import SheetSpec
+
+        spec_args = {k: v for k, v in sheet.items() if k != "K"}
+        errors += [f"sheet: {p}" for p in SheetSpec.problems(_Unchecked(**spec_args))]
+        if not (sheet["K"] > 0 and math.isfinite(sheet["K"])):
+            errors.append(f"sheet.K = {sheet['K']!r} must be a positive number")
+    errors += _relax_problems(relax)
+    if relax["free_period"] and sheet.get("period") is None:
+        errors.append("relax.free_period = true needs sheet.period (an x-periodic strip)")
+
+    metric = data.get("metric")
+    if metric is None:
+        errors.append("the [metric] section is required, e.g. sqrt_gxx = \"1 - y/63.66\"")
+    elif not isinstance(metric, dict):
+        errors.append(f"[metric] must be a table, got {metric!r}")
+    else:
+        from .metric import from_dict
+
+        metric = dict(metric)
+        if "file" in metric and base is not None:
+            metric["file"] = str((base / metric["file"]).resolve())
+        try:
+            metric = from_dict(metric).todict()
+        except InputError as exc:
+            errors.append(f"metric: {exc}")
+    if errors:
+        raise InputError("invalid config:\n  - " + "\n  - ".join(errors))
+    if isinstance(relax["initial"], str) and relax["initial"].endswith(".traj") and base:
+        relax["initial"] = str((base / relax["initial"]).resolve())
+    return RunConfig(sheet=sheet, metric=metric, relax=relax, source=data)
+
+
+class _Unchecked:
+    """A SheetSpec-shaped object whose problems() can be listed without raising."""
+
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def _relax_problems(r: dict[str, Any]) -> list[str]:
+    from .relax import INITIALS, OPTIMIZERS
+
+    out = []
+    if r["optimizer"] not in OPTIMIZERS:
+        out.append(f"relax.optimizer = {r['optimizer']!r}; valid optimizers are "
+                   f"{', '.join(OPTIMIZERS)}")
+    for key in ("fmax", "noise", "maxstep"):
+        v = r[key]
+        if v is not None and isinstance(v, int | float) and not (math.isfinite(v) and v >= 0
+                                                                and (v > 0 or key == "noise")):
+            out.append(f"relax.{key} = {v!r} must be a positive number")
+    for key in ("steps", "traj_interval"):
+        v = r[key]
+        if isinstance(v, int) and not isinstance(v, bool) and v < (key == "traj_interval"):
+            out.append(f"relax.{key} = {v!r} must be ≥ {int(key == 'traj_interval')}")
+    ini = r["initial"]
+    if isinstance(ini, str) and ini not in INITIALS and not ini.endswith(".traj"):
+        out.append(f"relax.initial = {ini!r}; valid starts are {', '.join(INITIALS)} or a "
+                   ".traj path")
+    return out
+
+
+def _type_ok(key: str, value: Any) -> bool:
+    t = _TYPES[key]
+    if isinstance(value, bool) and t is not bool:
+        return False
+    return isinstance(value, t)
+
+
+def _type_name(key: str) -> str:
+    t = _TYPES[key]
+    names = {str: "a string", int: "an integer", bool: "true or false", (int, float): "a number"}
+    return names[t]

@@ -1,0 +1,104 @@
+"""Files: rebuild a sheet from a trajectory, write results atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from ase import Atoms
+
+from .errors import InputError
+
+__all__ = ["load", "read_frames", "write_json_atomic", "atomic_path"]
+
+
+def read_frames(path: str | Path, index: int | slice = -1):
+    """Frames of an ASE trajectory, with a clear error for a missing or corrupt file."""
+    from ase.io.trajectory import Trajectory
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"no such trajectory file: {str(path)!r}")
+    try:
+        with Trajectory(str(path), "r") as traj:
+            n = len(traj)
+            if n == 0:
+                raise InputError(f"{str(path)!r} holds no frames")
+            return traj[index], n
+    except InputError:
+        raise
+    except (IndexError, TypeError) as exc:
+        raise InputError(f"{str(path)!r}: frame {index!r} is not there ({exc})") from None
+    except Exception as exc:  # ulm raises many kinds for a truncated or foreign file
+        raise InputError(f"{str(path)!r} is not a readable ASE trajectory "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
+def load(path: str | Path, index: int = -1) -> Atoms:
+    """The Atoms of frame ``index`` of an aseleaf trajectory, with its LeafCalculator rebuilt.
+
+    The calculator parameters written with every frame (sheet and metric) are
+    enough to rebuild bonds and rest lengths, so the result is ready to
+    relax further or evaluate.
+    """
+    from .calculator import LeafCalculator
+
+    atoms, _ = read_frames(path, index)
+    calc = atoms.calc
+    params = getattr(calc, "parameters", None) or {}
+    if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
+        raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
+                         "LeafCalculator sheet and metric")
+    results = dict(calc.results)
+    new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
+                         K=params.get("K", 1.0))
+    if len(atoms) != len(new.lattice.material_i3):
+        raise InputError(f"{str(path)!r}: {len(atoms)} atoms do not match its sheet "
+                         f"({len(new.lattice.material_i3)} atoms)")
+    atoms.calc = new
+    if "material" not in atoms.arrays:
+        atoms.set_array("material", new.lattice.material_i3)
+    atoms.info.setdefault("stored_results", {k: v for k, v in results.items()
+                                             if k in ("energy", "free_energy")})
+    return atoms
+
+
+class atomic_path:
+    """Context manager yielding a temporary path beside ``path``; renamed onto it on success."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+    def __enter__(self) -> Path:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part",
+                                   dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            os.replace(self.tmp, self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)
+        return False
+
+
+def write_json_atomic(path: str | Path, data: dict[str, Any]) -> None:
+    """Write ``data`` as JSON to ``path`` through a temporary file and a rename."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=False, default=_jsonable) + "\n")
+
+
+def _jsonable(x):
+    import numpy as np
+
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")

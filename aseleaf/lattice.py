@@ -1,0 +1,260 @@
+"""The sheet: stacked triangular layers with an imposed metric (Sec. III).
+
+``layers`` triangular layers of nearest-neighbour distance a, stacked as in
+hcp (ABAB: layer k is shifted by (k mod 2)·a/√3 along y and sits k·a√(2/3)
+above layer 0), a bond of every layer along x. Material coordinates X_i are
+the flat, unstretched positions; every nearest-neighbour pair is a bond b
+with material vector Δ_b = X_j + n_b L x̂ − X_i (n_b = the number of times it
+wraps the material length L = nx·a) and rest length² Δ_b·g·Δ_b, the metric
+taken at the bond midpoint (x, y) in material coordinates.
+
+Two geometries share this lattice:
+
+* a **strip** (:func:`strip`), x-periodic with period λ = cell[0,0] when
+  ``period`` is given (bonds across the boundary carry their shift n_b, so
+  u_ij = u_j + n_b·cell[0] − u_i), free ends otherwise;
+* a **cylinder** (:func:`cylinder`), closed on itself in x: the last column
+  is bonded to the first and no periodic cell is used.
+
+Material y: with ``origin="center"`` y = 0 is the strip's centre line (the
+mean y of all atoms); with ``origin="edge"`` y = 0 is the lowest row of
+layer 0 and y grows across the sheet. Material z = 0 is the mid-plane
+between the layers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from ase import Atoms
+
+from .errors import InputError
+from .metric import Metric, from_dict
+
+__all__ = ["SheetSpec", "Lattice", "build_lattice", "strip", "cylinder", "flat_positions"]
+
+ROW = math.sqrt(3.0) / 2.0        # row spacing / a
+LAYER_SHIFT = 1.0 / math.sqrt(3.0)  # y shift of the B layer / a
+LAYER_GAP = math.sqrt(2.0 / 3.0)    # layer spacing / a (t of the paper for two layers)
+GEOMETRIES = ("strip", "cylinder")
+ORIGINS = ("center", "edge")
+
+
+@dataclass(frozen=True)
+class SheetSpec:
+    """Everything that fixes the lattice and its bonds (the metric aside)."""
+
+    nx: int
+    ny: int
+    layers: int = 2
+    geometry: str = "strip"
+    period: float | None = None   # strips: λ of the x-periodic cell; None = free ends
+    origin: str = "center"
+    a: float = 1.0
+
+    def __post_init__(self):
+        errors = self.problems()
+        if errors:
+            raise InputError("; ".join(errors))
+
+    def problems(self) -> list[str]:
+        """Every problem with these values (empty when valid)."""
+        out = []
+        for name, low in (("nx", 3), ("ny", 2), ("layers", 2)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < low:
+                out.append(f"{name} must be an integer ≥ {low}, got {v!r}")
+        if self.geometry not in GEOMETRIES:
+            out.append(f"geometry must be one of {', '.join(GEOMETRIES)}, got {self.geometry!r}")
+        if self.origin not in ORIGINS:
+            out.append(f"origin must be one of {', '.join(ORIGINS)}, got {self.origin!r}")
+        if not _positive_finite(self.a):
+            out.append(f"a must be a positive number, got {self.a!r}")
+        if self.period is not None:
+            if self.geometry == "cylinder":
+                out.append("a cylinder closes on itself; it takes no period")
+            elif not _positive_finite(self.period):
+                out.append(f"period must be a positive number (the x period λ), got "
+                           f"{self.period!r}")
+        return out
+
+    @property
+    def periodic(self) -> bool:
+        """Whether material x wraps (x-periodic strip or closed cylinder)."""
+        return self.geometry == "cylinder" or self.period is not None
+
+    @property
+    def material_length(self) -> float:
+        """L = nx·a, the material length along x."""
+        return self.nx * self.a
+
+    def todict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _positive_finite(v: Any) -> bool:
+    return (not isinstance(v, bool) and isinstance(v, int | float | np.floating | np.integer)
+            and math.isfinite(v) and v > 0)
+
+
+@dataclass
+class Lattice:
+    """Material positions and bonds of a sheet (arrays: ``_i`` per atom, ``_b`` per bond)."""
+
+    spec: SheetSpec
+    material_i3: np.ndarray   # flat unstretched positions X_i
+    layer_i: np.ndarray       # layer index of each atom
+    i_b: np.ndarray           # int32 first atom
+    j_b: np.ndarray           # int32 second atom
+    shift_b: np.ndarray       # int8 number of material lengths the bond wraps in x
+    rest2_b: np.ndarray = field(repr=False)  # Δ_b·g·Δ_b
+
+    @property
+    def n_bonds(self) -> int:
+        return len(self.i_b)
+
+
+def material_positions(spec: SheetSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Flat material positions X_i (N, 3) and layer indices, ordered layer, row, column."""
+    k, j, i = np.meshgrid(np.arange(spec.layers), np.arange(spec.ny), np.arange(spec.nx),
+                          indexing="ij")
+    k, j, i = k.ravel(), j.ravel(), i.ravel()
+    X = np.empty((len(i), 3))
+    X[:, 0] = i + 0.5 * (j % 2)
+    X[:, 1] = j * ROW + (k % 2) * LAYER_SHIFT
+    X[:, 2] = (k - 0.5 * (spec.layers - 1)) * LAYER_GAP
+    if spec.origin == "center":
+        X[:, 1] -= X[:, 1].mean()
+    return X * spec.a, k.astype(np.int16)
+
+
+def material_bonds(spec: SheetSpec, X_i3: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Nearest-neighbour pairs (i_b, j_b, shift_b, Δ_b) of the flat material lattice."""
+    from ase.neighborlist import primitive_neighbor_list
+
+    L = spec.material_length
+    lo = X_i3.min(axis=0) - spec.a
+    span = np.ptp(X_i3, axis=0) + 2 * spec.a
+    cell = np.diag([L if spec.periodic else span[0], span[1], span[2]])
+    pos = X_i3 - np.where(spec.periodic, [0.0, lo[1], lo[2]], lo)
+    i_b, j_b, S_b3 = primitive_neighbor_list(
+        "ijS", [spec.periodic, False, False], cell, pos, 1.2 * spec.a, self_interaction=False)
+    keep = (i_b < j_b) | ((i_b == j_b) & (S_b3[:, 0] > 0))
+    i_b, j_b, shift_b = i_b[keep], j_b[keep], S_b3[keep, 0]
+    delta_b3 = X_i3[j_b] - X_i3[i_b]
+    delta_b3[:, 0] += shift_b * L
+    order = np.lexsort((j_b, i_b))
+    return (i_b[order].astype(np.int32), j_b[order].astype(np.int32),
+            shift_b[order].astype(np.int8), delta_b3[order])
+
+
+def build_lattice(spec: SheetSpec, metric: Metric | dict) -> Lattice:
+    """Bonds and rest lengths Δ·g·Δ of ``spec`` under ``metric`` (Eq. `energy2`).
+
+    The metric is checked finite and positive definite at every atom and every
+    bond midpoint; a failure names the material row y where it fails.
+    """
+    metric = from_dict(metric)
+    X_i3, layer_i = material_positions(spec)
+    i_b, j_b, shift_b, delta_b3 = material_bonds(spec, X_i3)
+    mid_b3 = X_i3[i_b] + 0.5 * delta_b3
+    if spec.periodic:
+        mid_b3[:, 0] %= spec.material_length
+    metric.check(X_i3[:, 0], X_i3[:, 1])
+    metric.check(mid_b3[:, 0], mid_b3[:, 1])
+    rest2_b = metric.rest_length2(mid_b3[:, 0], mid_b3[:, 1], delta_b3)
+    return Lattice(spec, X_i3, layer_i, i_b, j_b, shift_b, np.ascontiguousarray(rest2_b))
+
+
+def flat_positions(spec: SheetSpec, material_i3: np.ndarray, noise: float = 1e-3,
+                   seed: int | None = 0) -> np.ndarray:
+    """The flat starting shape, with seeded z-noise of amplitude ``noise``·a.
+
+    A periodic strip is compressed uniformly in x into its period λ; a
+    cylinder is rolled onto a circle of circumference nx·a (radius
+    R∞ = nx·a/2π) about the z axis, material y along the axis (z).
+    """
+    X = np.asarray(material_i3, dtype=float)
+    rng = np.random.default_rng(seed)
+    kick_i = noise * spec.a * rng.standard_normal(len(X))
+    if spec.geometry == "cylinder":
+        R_inf = spec.material_length / (2 * math.pi)
+        phi = X[:, 0] / R_inf
+        r = R_inf + X[:, 2] + kick_i
+        return np.column_stack([r * np.cos(phi), r * np.sin(phi), X[:, 1]])
+    pos = X.copy()
+    if spec.period is not None:
+        pos[:, 0] *= spec.period / spec.material_length
+    pos[:, 2] += kick_i
+    return pos
+
+
+def _cell(spec: SheetSpec, X_i3: np.ndarray) -> np.ndarray:
+    """The cell: cell[0,0] = λ for an x-periodic strip; y and z lengths only enclose the sheet."""
+    span = np.ptp(X_i3, axis=0) + 10 * spec.a
+    width = max(span[1], span[2])
+    if spec.geometry == "cylinder":
+        d = spec.material_length / math.pi + 10 * spec.a
+        return np.diag([d, d, span[1]])
+    length = spec.period if spec.period is not None else span[0]
+    return np.diag([length, width, width])
+
+
+def make_sheet(spec: SheetSpec, metric: Metric | dict, K: float = 1.0, noise: float = 1e-3,
+               seed: int | None = 0) -> Atoms:
+    """Atoms for ``spec`` with a :class:`~aseleaf.calculator.LeafCalculator` attached."""
+    from .calculator import LeafCalculator
+
+    calc = LeafCalculator(sheet=spec.todict(), metric=from_dict(metric).todict(), K=K)
+    lat = calc.lattice
+    atoms = Atoms(
+        symbols=["C"] * len(lat.material_i3),
+        positions=flat_positions(spec, lat.material_i3, noise=noise, seed=seed),
+        cell=_cell(spec, lat.material_i3),
+        pbc=[spec.geometry == "strip" and spec.period is not None, False, False],
+        tags=lat.layer_i,
+    )
+    atoms.set_array("material", lat.material_i3)
+    atoms.calc = calc
+    return atoms
+
+
+def strip(nx: int, ny: int, metric: Metric | dict | str, period: float | None = None,
+          layers: int = 2, origin: str = "center", a: float = 1.0, K: float = 1.0,
+          noise: float = 1e-3, seed: int | None = 0) -> Atoms:
+    """A strip nx atoms long, ny rows wide, ``layers`` layers thick (Sec. III).
+
+    With ``period`` the strip is x-periodic and cell[0,0] = period = λ, so the
+    material length L = nx·a is held at the horizontal distance λ
+    (Eq. `constraint2`); without it the ends are free. ``origin`` says where
+    material y = 0 sits: ``"center"`` (the centre line, Eq. `center`) or
+    ``"edge"`` (the lowest row). Positions start flat with seeded z-noise of
+    amplitude ``noise``·a; the calculator is attached.
+    """
+    if isinstance(metric, str):
+        from .metric import parse
+
+        metric = parse(metric)
+    spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="strip",
+                     period=None if period is None else period, origin=origin, a=a)
+    return make_sheet(spec, metric, K=K, noise=noise, seed=seed)
+
+
+def cylinder(nx: int, ny: int, metric: Metric | dict | str, layers: int = 2,
+             origin: str = "edge", a: float = 1.0, K: float = 1.0, noise: float = 1e-3,
+             seed: int | None = 0) -> Atoms:
+    """The sheet closed on itself in x: circumference nx·a, radius R∞ = nx·a/2π (Sec. II).
+
+    The last column is bonded to the first (no periodic cell). It starts on a
+    cylinder about the z axis with material y along z; with ``origin="edge"``
+    y = 0 is the rim where Eq. `G-B6` takes ∂√g_xx/∂y.
+    """
+    if isinstance(metric, str):
+        from .metric import parse
+
+        metric = parse(metric)
+    spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="cylinder", origin=origin, a=a)
+    return make_sheet(spec, metric, K=K, noise=noise, seed=seed)

@@ -1,0 +1,478 @@
+"""Metrics g_αβ(x, y) imposed on a sheet (Eq. `energy2`).
+
+A metric tells how long a material bond Δ should be: its rest length² is
+Δ·g·Δ, with g the 2×2 in-plane tensor (g_xx, g_xy, g_yy) and g_zz = 1 through
+the thickness. The sheet builders evaluate the metric once per bond, at the
+bond's midpoint in material coordinates (x, y), so rest lengths carry it.
+
+Most of the paper's metrics are diagonal with g_yy = 1 and √g_xx(y) only:
+
+* :class:`Linear` — √g0 (1 − y/R), Eq. `linear_metric`;
+* :class:`Exponentials` — Σ A_k exp(−y/ℓ_k), Fig. `Membrane_setup`;
+* :class:`Inverse` — 1/(1 + k y), Fig. `trumpet`;
+* :class:`Table` — tabulated (y, √g_xx) with a cubic spline;
+* :class:`Expression` — any √g_xx(x, y) written as text, parsed safely.
+
+:class:`Tensor` takes g_xx, g_xy, g_yy as expressions of (x, y). Every metric
+round-trips through :meth:`Metric.todict` / :func:`from_dict`, which is how a
+trajectory remembers it.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "Metric",
+    "DiagonalMetric",
+    "Linear",
+    "Exponentials",
+    "Inverse",
+    "Table",
+    "Expression",
+    "Tensor",
+    "MetricError",
+    "parse",
+    "from_dict",
+    "ALLOWED_NAMES",
+]
+
+
+class MetricError(InputError):
+    """A metric that is malformed or not positive definite on the sheet."""
+
+
+# ---------------------------------------------------------------------------
+# Safe expressions: a whitelisted AST walked into a numpy closure (never eval).
+# ---------------------------------------------------------------------------
+_FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "exp": np.exp,
+    "log": np.log,
+    "sqrt": np.sqrt,
+    "sin": np.sin,
+    "cos": np.cos,
+    "tan": np.tan,
+    "tanh": np.tanh,
+    "cosh": np.cosh,
+    "sinh": np.sinh,
+    "abs": np.abs,
+}
+_CONSTANTS = {"pi": math.pi, "e": math.e}
+_VARIABLES = ("x", "y")
+ALLOWED_NAMES = tuple(sorted(_VARIABLES + tuple(_CONSTANTS) + tuple(_FUNCTIONS)))
+_BINARY = {
+    ast.Add: np.add,
+    ast.Sub: np.subtract,
+    ast.Mult: np.multiply,
+    ast.Div: np.divide,
+    ast.Pow: np.power,
+}
+_MAX_CHARS = 2000
+_MAX_NODES = 400
+
+Scalar = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def compile_expression(text: str) -> Scalar:
+    """Compile an arithmetic expression of x and y into f(x, y) on arrays.
+
+    Allowed: numbers, ``x``, ``y``, ``pi``, ``e``, ``+ - * / **``, unary ±,
+    parentheses and the functions exp, log, sqrt, sin, cos, tan, tanh, cosh,
+    sinh, abs. Anything else (attributes, subscripts, other names, keyword
+    arguments, ...) is refused with a :class:`MetricError`; the text is
+    never passed to ``eval``.
+    """
+    if not isinstance(text, str):
+        raise MetricError(f"an expression must be a string, got {type(text).__name__}")
+    if len(text) > _MAX_CHARS:
+        raise MetricError(f"expression is {len(text)} characters long; at most {_MAX_CHARS}")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise MetricError(f"cannot parse expression {text!r}: {exc.msg}") from None
+    n_nodes = sum(1 for _ in ast.walk(tree))
+    if n_nodes > _MAX_NODES:
+        raise MetricError(f"expression has {n_nodes} parts; at most {_MAX_NODES}")
+    return _compile_node(tree.body, text)
+
+
+def _compile_node(node: ast.AST, text: str) -> Scalar:
+    if isinstance(node, ast.Constant):
+        if isinstance(node.value, bool) or not isinstance(node.value, int | float):
+            raise MetricError(f"in {text!r}: only numbers are allowed as constants, "
+                              f"got {node.value!r}")
+        value = float(node.value)
+        return lambda x, y: np.full(np.broadcast(x, y).shape, value)
+    if isinstance(node, ast.Name):
+        if node.id == "x":
+            return lambda x, y: np.broadcast_to(np.asarray(x, float), np.broadcast(x, y).shape)
+        if node.id == "y":
+            return lambda x, y: np.broadcast_to(np.asarray(y, float), np.broadcast(x, y).shape)
+        if node.id in _CONSTANTS:
+            value = _CONSTANTS[node.id]
+            return lambda x, y: np.full(np.broadcast(x, y).shape, value)
+        raise MetricError(f"unknown name {node.id!r} in {text!r}; allowed names are "
+                          f"{', '.join(ALLOWED_NAMES)}")
+    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+        op = _BINARY[type(node.op)]
+        left, right = _compile_node(node.left, text), _compile_node(node.right, text)
+        return lambda x, y: op(left(x, y), right(x, y))
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
+        operand = _compile_node(node.operand, text)
+        if isinstance(node.op, ast.USub):
+            return lambda x, y: np.negative(operand(x, y))
+        return operand
+    if isinstance(node, ast.Call):
+        name = node.func.id if isinstance(node.func, ast.Name) else None
+        if name not in _FUNCTIONS:
+            shown = name if name is not None else ast.unparse(node.func)
+            raise MetricError(f"unknown function {shown!r} in {text!r}; allowed functions are "
+                              f"{', '.join(sorted(_FUNCTIONS))}")
+        if node.keywords or len(node.args) != 1:
+            raise MetricError(f"{name}() takes exactly one argument in {text!r}")
+        func, arg = _FUNCTIONS[name], _compile_node(node.args[0], text)
+        return lambda x, y: func(arg(x, y))
+    raise MetricError(f"{type(node).__name__} is not allowed in a metric expression "
+                      f"({text!r}); use numbers, {', '.join(ALLOWED_NAMES)}, + - * / ** "
+                      "and parentheses")
+
+
+# ---------------------------------------------------------------------------
+# Metric objects
+# ---------------------------------------------------------------------------
+class Metric:
+    """A symmetric in-plane metric g(x, y). Subclasses implement :meth:`tensor`."""
+
+    kind: str = ""
+
+    def tensor(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(g_xx, g_xy, g_yy) at material points (x, y)."""
+        raise NotImplementedError
+
+    def todict(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def check(self, x: np.ndarray, y: np.ndarray) -> None:
+        """Raise :class:`MetricError` unless g is finite and positive definite at (x, y)."""
+        gxx, gxy, gyy = (np.broadcast_to(g, np.broadcast(x, y).shape)
+                         for g in self.tensor(x, y))
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.isfinite(gxx) & np.isfinite(gxy) & np.isfinite(gyy)
+                    & (gxx > 0) & (gxx * gyy - gxy**2 > 0))
+        if np.any(bad):
+            k = int(np.flatnonzero(bad.ravel())[0])
+            xb = float(np.broadcast_to(x, bad.shape).ravel()[k])
+            yb = float(np.broadcast_to(y, bad.shape).ravel()[k])
+            vals = (float(gxx.ravel()[k]), float(gxy.ravel()[k]), float(gyy.ravel()[k]))
+            raise MetricError(
+                f"metric {self.describe()} is not positive definite at material "
+                f"row y = {yb:.6g} (x = {xb:.6g}): g_xx, g_xy, g_yy = "
+                f"{vals[0]:.6g}, {vals[1]:.6g}, {vals[2]:.6g}; need finite g_xx > 0 and "
+                f"g_xx g_yy − g_xy² > 0 everywhere on the sheet")
+
+    def rest_length2(self, x: np.ndarray, y: np.ndarray, delta_b3: np.ndarray) -> np.ndarray:
+        """Δ·g·Δ for material bond vectors Δ_b (with g_zz = 1), metric at (x_b, y_b)."""
+        gxx, gxy, gyy = self.tensor(x, y)
+        dx, dy, dz = delta_b3[:, 0], delta_b3[:, 1], delta_b3[:, 2]
+        return gxx * dx**2 + 2.0 * gxy * dx * dy + gyy * dy**2 + dz**2
+
+    def describe(self) -> str:
+        return f"{self.kind}({', '.join(f'{k}={v!r}' for k, v in self.todict().items() if k != 'kind')})"
+
+    def __repr__(self) -> str:
+        return self.describe()
+
+
+class DiagonalMetric(Metric):
+    """g = diag(√g_xx(y)², 1): the paper's usual case, a function of y alone."""
+
+    def sqrt_gxx(self, y: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def dsqrt_gxx(self, y: np.ndarray) -> np.ndarray:
+        """∂√g_xx/∂y (central differences unless a subclass knows it exactly)."""
+        y = np.asarray(y, dtype=float)
+        h = 1e-5 * np.maximum(1.0, np.abs(y))
+        return (self.sqrt_gxx(y + h) - self.sqrt_gxx(y - h)) / (2 * h)
+
+    def d2sqrt_gxx(self, y: np.ndarray) -> np.ndarray:
+        """∂²√g_xx/∂y²."""
+        y = np.asarray(y, dtype=float)
+        h = 1e-4 * np.maximum(1.0, np.abs(y))
+        return (self.sqrt_gxx(y + h) - 2 * self.sqrt_gxx(y) + self.sqrt_gxx(y - h)) / h**2
+
+    def gaussian_curvature(self, y: np.ndarray) -> np.ndarray:
+        """K = −(1/√g_xx) ∂²√g_xx/∂y² (Sec. II)."""
+        return -self.d2sqrt_gxx(y) / self.sqrt_gxx(y)
+
+    def tensor(self, x, y):
+        s = np.asarray(self.sqrt_gxx(np.asarray(y, dtype=float)), dtype=float)
+        s = np.broadcast_to(s, np.broadcast(x, y).shape)
+        return s**2, np.zeros_like(s), np.ones_like(s)
+
+    def check(self, x, y):
+        s = np.broadcast_to(self.sqrt_gxx(np.asarray(y, dtype=float)), np.broadcast(x, y).shape)
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.isfinite(s) & (s > 0))
+        if np.any(bad):
+            k = int(np.flatnonzero(bad.ravel())[0])
+            yb = float(np.broadcast_to(y, bad.shape).ravel()[k])
+            raise MetricError(
+                f"√g_xx = {float(s.ravel()[k]):.6g} at material row y = {yb:.6g} for metric "
+                f"{self.describe()}; √g_xx must be finite and positive everywhere on the sheet")
+
+
+def _positive(name: str, value: Any) -> float:
+    v = _number(name, value)
+    if not v > 0:
+        raise MetricError(f"{name} must be a positive number, got {value!r}")
+    return v
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise MetricError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise MetricError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+class Linear(DiagonalMetric):
+    """√g_xx = √g0 (1 − y/R), Eq. `linear_metric`."""
+
+    kind = "linear"
+
+    def __init__(self, sqrt_g0: float = 1.0, R: float = 200 / math.pi):
+        self.sqrt_g0 = _positive("sqrt_g0", sqrt_g0)
+        self.R = _number("R", R)
+        if self.R == 0:
+            raise MetricError("R must be non-zero (use a large R for a nearly flat metric)")
+
+    def sqrt_gxx(self, y):
+        return self.sqrt_g0 * (1.0 - np.asarray(y, dtype=float) / self.R)
+
+    def dsqrt_gxx(self, y):
+        return np.full(np.shape(y), -self.sqrt_g0 / self.R)
+
+    def d2sqrt_gxx(self, y):
+        return np.zeros(np.shape(y))
+
+    def todict(self):
+        return {"kind": self.kind, "sqrt_g0": self.sqrt_g0, "R": self.R}
+
+
+class Exponentials(DiagonalMetric):
+    """√g_xx = offset + Σ_k A_k exp(−y/ℓ_k); Fig. `Membrane_setup` is
+    ``Exponentials([(0.7, 12), (0.3, 36)])``."""
+
+    kind = "exponentials"
+
+    def __init__(self, terms: list[tuple[float, float]], offset: float = 0.0):
+        try:
+            pairs = [(float(A), float(ell)) for A, ell in terms]
+        except (TypeError, ValueError):
+            raise MetricError(f"terms must be a list of (amplitude, length) pairs, got {terms!r}") from None
+        if not pairs:
+            raise MetricError("exponentials need at least one (amplitude, length) term")
+        for A, ell in pairs:
+            _number("amplitude", A)
+            if not (math.isfinite(ell) and ell != 0):
+                raise MetricError(f"decay length must be finite and non-zero, got {ell!r}")
+        self.terms = pairs
+        self.offset = _number("offset", offset)
+
+    def sqrt_gxx(self, y):
+        y = np.asarray(y, dtype=float)
+        return self.offset + sum(A * np.exp(-y / ell) for A, ell in self.terms)
+
+    def dsqrt_gxx(self, y):
+        y = np.asarray(y, dtype=float)
+        return sum(-A / ell * np.exp(-y / ell) for A, ell in self.terms)
+
+    def d2sqrt_gxx(self, y):
+        y = np.asarray(y, dtype=float)
+        return sum(A / ell**2 * np.exp(-y / ell) for A, ell in self.terms)
+
+    def todict(self):
+        return {"kind": self.kind, "terms": [list(t) for t in self.terms], "offset": self.offset}
+
+
+class Inverse(DiagonalMetric):
+    """√g_xx = 1/(1 + k y), Fig. `trumpet`."""
+
+    kind = "inverse"
+
+    def __init__(self, k: float):
+        self.k = _number("k", k)
+
+    def sqrt_gxx(self, y):
+        return 1.0 / (1.0 + self.k * np.asarray(y, dtype=float))
+
+    def dsqrt_gxx(self, y):
+        return -self.k / (1.0 + self.k * np.asarray(y, dtype=float)) ** 2
+
+    def d2sqrt_gxx(self, y):
+        return 2 * self.k**2 / (1.0 + self.k * np.asarray(y, dtype=float)) ** 3
+
+    def todict(self):
+        return {"kind": self.kind, "k": self.k}
+
+
+class Table(DiagonalMetric):
+    """Tabulated (y, √g_xx) data, interpolated by a not-a-knot cubic spline.
+
+    Outside the table the spline is not extrapolated: asking for a y beyond
+    the data is an error, so a sheet wider than the table is refused.
+    """
+
+    kind = "table"
+
+    def __init__(self, y: list[float], sqrt_gxx: list[float]):
+        from scipy.interpolate import CubicSpline
+
+        y_k = np.asarray(y, dtype=float)
+        s_k = np.asarray(sqrt_gxx, dtype=float)
+        if y_k.ndim != 1 or y_k.shape != s_k.shape or len(y_k) < 2:
+            raise MetricError(f"a table needs equal-length 1-D y and sqrt_gxx columns with at "
+                              f"least 2 rows, got shapes {y_k.shape} and {s_k.shape}")
+        if not (np.all(np.isfinite(y_k)) and np.all(np.isfinite(s_k))):
+            raise MetricError("the table holds NaN or Inf")
+        if np.any(np.diff(y_k) <= 0):
+            raise MetricError("table y values must be strictly increasing")
+        self.y_k, self.s_k = y_k, s_k
+        self._spline = CubicSpline(y_k, s_k, bc_type="not-a-knot" if len(y_k) > 3 else "natural",
+                                   extrapolate=False)
+
+    @classmethod
+    def from_file(cls, path: str) -> Table:
+        """Read two whitespace- or comma-separated columns y, √g_xx ('#' comments)."""
+        try:
+            with open(path) as fh:
+                text = fh.read().replace(",", " ")
+            data = np.loadtxt(text.splitlines(), ndmin=2)
+        except OSError as exc:
+            raise MetricError(f"cannot read metric table {path!r}: {exc.strerror}") from None
+        except ValueError as exc:
+            raise MetricError(f"metric table {path!r} is not two numeric columns: {exc}") from None
+        if data.shape[1] != 2:
+            raise MetricError(f"metric table {path!r} has {data.shape[1]} columns; need 2 (y, √g_xx)")
+        return cls(data[:, 0], data[:, 1])
+
+    def sqrt_gxx(self, y):
+        return self._spline(np.asarray(y, dtype=float))
+
+    def dsqrt_gxx(self, y):
+        return self._spline(np.asarray(y, dtype=float), 1)
+
+    def d2sqrt_gxx(self, y):
+        return self._spline(np.asarray(y, dtype=float), 2)
+
+    def todict(self):
+        return {"kind": self.kind, "y": self.y_k.tolist(), "sqrt_gxx": self.s_k.tolist()}
+
+
+class Expression(Metric):
+    """√g_xx(x, y) written as text, g_xy = 0, g_yy = 1. See :func:`compile_expression`."""
+
+    kind = "expression"
+
+    def __init__(self, sqrt_gxx: str):
+        self.text = sqrt_gxx
+        self._f = compile_expression(sqrt_gxx)
+
+    def sqrt_gxx(self, x, y):
+        return self._f(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+
+    def tensor(self, x, y):
+        with np.errstate(all="ignore"):
+            s = self.sqrt_gxx(x, y)
+        bad = ~np.isfinite(s) | (s <= 0)
+        gxx = np.where(bad, np.nan, s**2)  # a non-positive √g_xx is an error, not its square
+        return gxx, np.zeros_like(gxx), np.ones_like(gxx)
+
+    def check(self, x, y):
+        with np.errstate(all="ignore"):
+            s = np.broadcast_to(self.sqrt_gxx(x, y), np.broadcast(x, y).shape)
+        bad = ~(np.isfinite(s) & (s > 0))
+        if np.any(bad):
+            k = int(np.flatnonzero(bad.ravel())[0])
+            xb = float(np.broadcast_to(x, bad.shape).ravel()[k])
+            yb = float(np.broadcast_to(y, bad.shape).ravel()[k])
+            raise MetricError(
+                f"√g_xx = {self.text!r} is {float(s.ravel()[k]):.6g} at material row "
+                f"y = {yb:.6g} (x = {xb:.6g}); it must be finite and positive everywhere "
+                "on the sheet")
+
+    def todict(self):
+        return {"kind": self.kind, "sqrt_gxx": self.text}
+
+
+class Tensor(Metric):
+    """General symmetric metric: g_xx, g_xy, g_yy each an expression of (x, y)."""
+
+    kind = "tensor"
+
+    def __init__(self, gxx: str = "1", gxy: str = "0", gyy: str = "1"):
+        self.texts = {"gxx": str(gxx), "gxy": str(gxy), "gyy": str(gyy)}
+        self._f = {k: compile_expression(v) for k, v in self.texts.items()}
+
+    def tensor(self, x, y):
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        with np.errstate(all="ignore"):
+            return tuple(self._f[k](x, y) for k in ("gxx", "gxy", "gyy"))
+
+    def todict(self):
+        return {"kind": self.kind, **self.texts}
+
+
+_KINDS: dict[str, type[Metric]] = {
+    cls.kind: cls for cls in (Linear, Exponentials, Inverse, Table, Expression, Tensor)
+}
+
+
+def parse(text: str) -> Expression:
+    """√g_xx(x, y) from an expression, e.g. ``parse("1 - y/63.66")``."""
+    return Expression(text)
+
+
+def from_dict(spec: dict[str, Any] | Metric) -> Metric:
+    """Rebuild a metric from :meth:`Metric.todict` output or a config's ``[metric]`` table.
+
+    ``{"sqrt_gxx": "..."}`` without a kind is an expression; ``{"kind": "table",
+    "file": path}`` reads a two-column file.
+    """
+    if isinstance(spec, Metric):
+        return spec
+    if not isinstance(spec, dict):
+        raise MetricError(f"a metric is given as a table of keys, got {spec!r}")
+    spec = dict(spec)
+    kind = spec.pop("kind", "expression" if "sqrt_gxx" in spec else None)
+    if kind is None:
+        raise MetricError("the metric needs either sqrt_gxx = \"expression\" or kind = one of "
+                          f"{', '.join(sorted(_KINDS))}")
+    if kind not in _KINDS:
+        raise MetricError(f"unknown metric kind {kind!r}; valid kinds are {', '.join(sorted(_KINDS))}")
+    if kind == "table" and "file" in spec:
+        if set(spec) != {"file"}:
+            raise MetricError("a table metric takes either file or y and sqrt_gxx, not both")
+        return Table.from_file(spec["file"])
+    cls = _KINDS[kind]
+    import inspect
+
+    allowed = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    unknown = sorted(set(spec) - set(allowed))
+    if unknown:
+        raise MetricError(f"unknown key(s) {', '.join(unknown)} for metric kind {kind!r}; "
+                          f"allowed keys are kind, {', '.join(allowed)}")
+    try:
+        return cls(**spec)
+    except TypeError as exc:
+        raise MetricError(f"metric kind {kind!r}: {exc}") from None

@@ -1,6 +1,14 @@
 """aseleaf: shapes of thin sheets with an imposed metric (M. Marder, "The Shape of
 the Edge of a Leaf"), as ASE Atoms relaxed under a Numba-backed calculator."""
 
+import os as _os
+
+# Numba's OpenMP workers spin between parallel regions by default; between two
+# force calls an ASE optimizer runs serial Python/NumPy, and spinning workers
+# steal its core (measured on 2 cores: 17 ms per FIRE step against 2.5 ms with
+# passive waiting, 4,800-atom strip). Set before Numba loads OpenMP.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 from . import metric
 from .calculator import LeafCalculator
 from .errors import InputError
@@ -10,4 +18,7 @@ from .relax import RelaxResult, relax
 
 __version__ = "0.1.0"
 
-__all__ = ["metric", "LeafCalculator", "InputError", "SheetSpec", "strip", "cylinder", "relax", "RelaxResult", "load"]
+__all__ = [
+    "metric", "LeafCalculator", "InputError", "SheetSpec", "strip", "cylinder", "relax",
+    "RelaxResult", "load",
+]

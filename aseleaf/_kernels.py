@@ -9,6 +9,10 @@ Two race-free parallel passes:
    v = x_m + s·c − x_n pointing from atom n to its partner m, and the per-atom
    energy ½ Σ 𝒦/(2a) d_b².
 
+A bond vector is taken as the nearest image along c, so moving an atom by a
+whole period (e.g. ``atoms.wrap()``) leaves the energy unchanged; the stored
+shifts n_b make that correction zero for an unwrapped sheet.
+
 Each thread writes only its own bonds' d_b and its own atoms' forces.
 :func:`energy_forces_numpy` is the plain NumPy version the benchmark compares to.
 """
@@ -19,15 +23,26 @@ import numpy as np
 from numba import njit, prange
 
 
+@njit(inline="always", cache=True)
+def _nearest_image(ux, uy, uz, cellx_3, cc):  # pragma: no cover - numba
+    if cc > 0.0:
+        n = np.round((ux * cellx_3[0] + uy * cellx_3[1] + uz * cellx_3[2]) / cc)
+        ux -= n * cellx_3[0]
+        uy -= n * cellx_3[1]
+        uz -= n * cellx_3[2]
+    return ux, uy, uz
+
+
 @njit(parallel=True, cache=True)
 def bond_pass(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, d_b):  # pragma: no cover - numba
     energy = 0.0
     vxx = vyy = vzz = vyz = vxz = vxy = 0.0
+    cc = cellx_3[0] ** 2 + cellx_3[1] ** 2 + cellx_3[2] ** 2
     for b in prange(len(i_b)):
         i, j, s = i_b[b], j_b[b], shift_b[b]
-        ux = pos_i3[j, 0] - pos_i3[i, 0] + s * cellx_3[0]
-        uy = pos_i3[j, 1] - pos_i3[i, 1] + s * cellx_3[1]
-        uz = pos_i3[j, 2] - pos_i3[i, 2] + s * cellx_3[2]
+        ux, uy, uz = _nearest_image(pos_i3[j, 0] - pos_i3[i, 0] + s * cellx_3[0],
+                                    pos_i3[j, 1] - pos_i3[i, 1] + s * cellx_3[1],
+                                    pos_i3[j, 2] - pos_i3[i, 2] + s * cellx_3[2], cellx_3, cc)
         d = ux * ux + uy * uy + uz * uz - rest2_b[b]
         d_b[b] = d
         energy += d * d
@@ -43,13 +58,18 @@ def bond_pass(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, d_b):  # pragma: no c
 @njit(parallel=True, cache=True)
 def atom_pass(pos_i3, cellx_3, ptr_i, nbr_k, bond_k, shift_k, d_b, forces_i3,
               energies_i):  # pragma: no cover - numba
+    cc = cellx_3[0] ** 2 + cellx_3[1] ** 2 + cellx_3[2] ** 2
     for n in prange(len(ptr_i) - 1):
         fx = fy = fz = e = 0.0
         for k in range(ptr_i[n], ptr_i[n + 1]):
             m, s, d = nbr_k[k], shift_k[k], d_b[bond_k[k]]
-            fx += d * (pos_i3[m, 0] + s * cellx_3[0] - pos_i3[n, 0])
-            fy += d * (pos_i3[m, 1] + s * cellx_3[1] - pos_i3[n, 1])
-            fz += d * (pos_i3[m, 2] + s * cellx_3[2] - pos_i3[n, 2])
+            vx, vy, vz = _nearest_image(pos_i3[m, 0] + s * cellx_3[0] - pos_i3[n, 0],
+                                        pos_i3[m, 1] + s * cellx_3[1] - pos_i3[n, 1],
+                                        pos_i3[m, 2] + s * cellx_3[2] - pos_i3[n, 2],
+                                        cellx_3, cc)
+            fx += d * vx
+            fy += d * vy
+            fz += d * vz
             e += d * d
         forces_i3[n, 0] = fx
         forces_i3[n, 1] = fy
@@ -77,6 +97,9 @@ def bond_csr(n_atoms: int, i_b: np.ndarray, j_b: np.ndarray, shift_b: np.ndarray
 def energy_forces_numpy(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, K=1.0, a=1.0):
     """Plain NumPy Eq. `energy2`: (energy, forces_i3, virial_6), the benchmark's baseline."""
     u_b3 = pos_i3[j_b] - pos_i3[i_b] + shift_b[:, None] * cellx_3
+    cc = np.dot(cellx_3, cellx_3)
+    if cc > 0:
+        u_b3 -= np.round(u_b3 @ cellx_3 / cc)[:, None] * cellx_3
     d_b = np.einsum("bk,bk->b", u_b3, u_b3) - rest2_b
     energy = K / (2 * a) * np.dot(d_b, d_b)
     g_b3 = (2 * K / a) * d_b[:, None] * u_b3   # dE/du_b

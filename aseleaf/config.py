@@ -128,8 +128,10 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
             metric = from_dict(metric).todict()
         except InputError as exc:
             errors.append(f"metric: {exc}")
+    if len(errors) == 1:
+        raise InputError(f"invalid config: {errors[0]}")
     if errors:
-        raise InputError("invalid config:\n  - " + "\n  - ".join(errors))
+        raise InputError(f"invalid config, {len(errors)} problems:\n  - " + "\n  - ".join(errors))
     if isinstance(relax["initial"], str) and relax["initial"].endswith(".traj") and base:
         relax["initial"] = str((base / relax["initial"]).resolve())
     return RunConfig(sheet=sheet, metric=metric, relax=relax, source=data)

@@ -184,7 +184,8 @@ class Metric:
         return gxx * dx**2 + 2.0 * gxy * dx * dy + gyy * dy**2 + dz**2
 
     def describe(self) -> str:
-        return f"{self.kind}({', '.join(f'{k}={v!r}' for k, v in self.todict().items() if k != 'kind')})"
+        args = ", ".join(f"{k}={v!r}" for k, v in self.todict().items() if k != "kind")
+        return f"{self.kind}({args})"
 
     def __repr__(self) -> str:
         return self.describe()
@@ -279,7 +280,8 @@ class Exponentials(DiagonalMetric):
         try:
             pairs = [(float(A), float(ell)) for A, ell in terms]
         except (TypeError, ValueError):
-            raise MetricError(f"terms must be a list of (amplitude, length) pairs, got {terms!r}") from None
+            raise MetricError(f"terms must be a list of (amplitude, length) pairs, "
+                              f"got {terms!r}") from None
         if not pairs:
             raise MetricError("exponentials need at least one (amplitude, length) term")
         for A, ell in pairs:
@@ -363,7 +365,8 @@ class Table(DiagonalMetric):
         except ValueError as exc:
             raise MetricError(f"metric table {path!r} is not two numeric columns: {exc}") from None
         if data.shape[1] != 2:
-            raise MetricError(f"metric table {path!r} has {data.shape[1]} columns; need 2 (y, √g_xx)")
+            raise MetricError(f"metric table {path!r} has {data.shape[1]} columns; "
+                              "need 2 (y, √g_xx)")
         return cls(data[:, 0], data[:, 1])
 
     def sqrt_gxx(self, y):
@@ -459,7 +462,8 @@ def from_dict(spec: dict[str, Any] | Metric) -> Metric:
         raise MetricError("the metric needs either sqrt_gxx = \"expression\" or kind = one of "
                           f"{', '.join(sorted(_KINDS))}")
     if kind not in _KINDS:
-        raise MetricError(f"unknown metric kind {kind!r}; valid kinds are {', '.join(sorted(_KINDS))}")
+        raise MetricError(f"unknown metric kind {kind!r}; valid kinds are "
+                          f"{', '.join(sorted(_KINDS))}")
     if kind == "table" and "file" in spec:
         if set(spec) != {"file"}:
             raise MetricError("a table metric takes either file or y and sqrt_gxx, not both")

@@ -56,7 +56,8 @@ def _optimizer_class(name: str, n_atoms: int):
     classes = {"FIRE": FIRE, "FIRE2": FIRE2, "LBFGS": LBFGS, "PreconLBFGS": PreconLBFGS,
                "BFGS": BFGS}
     if name not in classes:
-        raise InputError(f"unknown optimizer {name!r}; valid optimizers are {', '.join(OPTIMIZERS)}")
+        raise InputError(f"unknown optimizer {name!r}; valid optimizers are "
+                         f"{', '.join(OPTIMIZERS)}")
     if name == "BFGS" and n_atoms > BFGS_MAX_ATOMS:
         gib = (3 * n_atoms) ** 2 * 8 / 2**30
         raise InputError(f"BFGS stores a dense {3 * n_atoms}×{3 * n_atoms} Hessian ({gib:.1f} GiB) "
@@ -77,6 +78,10 @@ def initial_positions(atoms: Atoms, initial: str | Atoms | Path, seed: int | Non
     from .lattice import SheetSpec, flat_positions
 
     calc = atoms.calc
+    if isinstance(initial, str) and initial not in INITIALS and not (
+            initial.endswith(".traj") or Path(initial).exists()):
+        raise InputError(f"initial must be one of {', '.join(INITIALS)}, an Atoms or a .traj "
+                         f"path; got {initial!r}")
     if isinstance(initial, Atoms | str | Path) and not (isinstance(initial, str)
                                                         and initial in INITIALS):
         if not isinstance(initial, Atoms):

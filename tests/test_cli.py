@@ -1,0 +1,142 @@
+"""The aseleaf command: relax and info, configs, and clean one-line errors (exit code 2)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from aseleaf.cli import main
+
+SMALL = """
+[sheet]
+nx = 16
+ny = 4
+period = 15.0
+[metric]
+sqrt_gxx = "1 - y/30"
+[relax]
+fmax = 1e-3
+steps = 400
+initial = "flat"
+noise = 0.01
+"""
+SUMMARY_KEYS = {"energy", "fmax", "steps", "converged", "wall_s", "n_atoms", "n_bonds", "period",
+                "config"}
+
+
+def _write(tmp_path, text, name="run.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_relax_writes_traj_and_summary_and_info_reads_it(tmp_path, capsys):
+    cfg = _write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(summary)
+    assert summary["n_atoms"] == 16 * 4 * 2 and summary["period"] == 15.0
+    assert summary["config"]["metric"] == {"kind": "expression", "sqrt_gxx": "1 - y/30"}
+    assert summary["config"]["relax"]["steps"] == 400
+    assert "energy" in capsys.readouterr().out
+    assert main(["info", str(out / "leaf.traj"), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["energy"] == pytest.approx(summary["energy"], rel=1e-12)
+    assert info["n_bonds"] == summary["n_bonds"]
+    assert not list(out.glob(".*part"))
+
+
+def test_relax_refuses_to_overwrite_an_earlier_run(tmp_path, capsys):
+    cfg = _write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
+    before = (out / "summary.json").read_bytes()
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 2
+    assert "already holds leaf.traj, summary.json" in capsys.readouterr().err
+    assert (out / "summary.json").read_bytes() == before
+
+
+BAD_CONFIGS = [
+    ("[sheet]\nnx = 2\n[metric]\nsqrt_gxx = '1'\n", "nx must be an integer ≥ 3, got 2"),
+    ("[sheet]\nny = 1\nlayers = 1\n[metric]\nsqrt_gxx = '1'\n", "layers must be an integer ≥ 2"),
+    ("[sheet]\nperiod = -3.0\n[metric]\nsqrt_gxx = '1'\n", "period must be a positive number"),
+    ("[sheet]\nnx = 10\n[metric]\nsqrt_gxx = 'q*y'\n", "unknown name 'q'.*allowed names"),
+    ("[sheet]\nnx = 10\nny = 30\n[metric]\nsqrt_gxx = '1 - y/10'\n",
+     r"√g_xx = .* at material row y = "),
+    ("[sheet]\nnx = 10\n[metric]\nkind = 'tensor'\ngxy = '3'\n", "not positive definite"),
+    ("[sheet]\nnx = 10\nwidth = 3\n[metric]\nsqrt_gxx = '1'\n", "unknown key sheet.width"),
+    ("[sheet]\nnx = 10\n[metric]\nsqrt_gxx = '1'\n[relx]\n", r"unknown section \[relx\]"),
+    ("[sheet]\nnx = 'ten'\n[metric]\nsqrt_gxx = '1'\n", "sheet.nx = 'ten' should be an integer"),
+    ("[sheet]\nnx = 10\n", r"the \[metric\] section is required"),
+    ("[sheet\nnx = 10\n", "is not valid TOML"),
+    ("[metric]\nsqrt_gxx = '1'\n[relax]\noptimizer = 'BFGS'\nfree_period = true\n",
+     "free_period = true needs sheet.period"),
+]
+
+
+@pytest.mark.parametrize("text, match", BAD_CONFIGS)
+def test_bad_configs_are_one_line_errors(tmp_path, capsys, text, match):
+    import re
+
+    cfg = _write(tmp_path, text)
+    out = tmp_path / "out"
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert re.search(match, err), err
+    assert "Traceback" not in err
+    assert not out.exists()  # validated before any work started
+
+
+def test_every_config_error_is_listed_at_once(tmp_path, capsys):
+    cfg = _write(tmp_path, "[sheet]\nnx = 1\nlayers = 1\nbogus = 2\n[relax]\nfmax = -1\n")
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    for part in ("nx must be", "layers must be", "unknown key sheet.bogus", "fmax = -1",
+                 "[metric] section is required"):
+        assert part in err
+
+
+def test_missing_and_corrupt_files(tmp_path, capsys):
+    assert main(["relax", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "no such config file" in capsys.readouterr().err
+    assert main(["info", str(tmp_path / "nope.traj")]) == 2
+    assert "no such trajectory file" in capsys.readouterr().err
+    junk = tmp_path / "junk.traj"
+    junk.write_bytes(b"this is not a trajectory" * 10)
+    assert main(["info", str(junk)]) == 2
+    assert "is not a readable ASE trajectory" in capsys.readouterr().err
+
+
+def test_truncated_and_foreign_trajectories(tmp_path, capsys):
+    from ase.build import bulk
+    from ase.calculators.emt import EMT
+    from ase.io import write
+
+    cfg = _write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    main(["relax", str(cfg), "--out", str(out), "--quiet"])
+    data = (out / "leaf.traj").read_bytes()
+    cut = tmp_path / "cut.traj"
+    cut.write_bytes(data[: len(data) // 3])
+    # ulm keeps whole frames: a file cut mid-frame reads or fails cleanly, never crashes
+    assert main(["info", str(cut)]) in (0, 2)
+    capsys.readouterr()
+    cut.write_bytes(data[:40])
+    assert main(["info", str(cut)]) == 2
+    assert "aseleaf: error:" in capsys.readouterr().err
+    cu = bulk("Cu")
+    cu.calc = EMT()
+    cu.get_potential_energy()
+    write(tmp_path / "cu.traj", cu)
+    assert main(["info", str(tmp_path / "cu.traj")]) == 2
+    assert "was not written by aseleaf" in capsys.readouterr().err
+
+
+def test_cli_subprocess_prints_no_traceback(tmp_path):
+    cfg = _write(tmp_path, "[sheet]\nnx = 2\n[metric]\nsqrt_gxx = '1'\n")
+    p = subprocess.run([sys.executable, "-m", "aseleaf.cli", "relax", str(cfg), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and p.stderr.startswith("aseleaf: error:")

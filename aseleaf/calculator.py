@@ -80,6 +80,13 @@ class LeafCalculator(Calculator):
         lat = self.lattice
         return _kernels.bond_csr(len(lat.material_i3), lat.i_b, lat.j_b, lat.shift_b)
 
+    def max_stretch(self) -> float:
+        """Largest |u_b|/r_b over bonds at the last calculation (1 for a sheet at rest)."""
+        if getattr(self, "_d_b", None) is None:
+            return 1.0
+        rest2_b = self.lattice.rest2_b
+        return float(np.sqrt(np.max((self._d_b + rest2_b) / rest2_b)))
+
     def calculate(self, atoms=None, properties=("energy",), system_changes=all_changes):
         super().calculate(atoms, properties, system_changes)
         lat = self.lattice
@@ -91,7 +98,7 @@ class LeafCalculator(Calculator):
         cellx_3 = (np.array(self.atoms.cell[0], dtype=np.float64) if self.atoms.pbc[0]
                    else np.zeros(3))
         K, a = self.parameters["K"], self.parameters["sheet"].get("a", 1.0)
-        d_b = np.empty(lat.n_bonds)
+        d_b = self._d_b = np.empty(lat.n_bonds)
         sum_d2, virial_6 = _kernels.bond_pass(pos_i3, cellx_3, lat.i_b, lat.j_b, lat.shift_b,
                                               lat.rest2_b, d_b)
         forces_i3 = np.empty((n, 3))

@@ -6,7 +6,7 @@ starts. Sections and keys (every key optional but the metric)::
     [sheet]   geometry, nx, ny, layers, period, origin, a, K
     [metric]  sqrt_gxx = "expression"  |  kind = ..., with that kind's keys
     [relax]   optimizer, fmax, steps, free_period, initial, seed, noise,
-              maxstep, traj_interval
+              maxstep, traj_interval, checkpoint_interval, checkpoint_seconds
 """
 
 from __future__ import annotations
@@ -31,13 +31,14 @@ DEFAULTS: dict[str, dict[str, Any]] = {
               "origin": "center", "a": 1.0, "K": 1.0},
     "relax": {"optimizer": "FIRE", "fmax": 1e-4, "steps": 100_000, "free_period": False,
               "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
-              "traj_interval": 10},
+              "traj_interval": 10, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
 }
 _TYPES = {
     "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
     "origin": str, "a": (int, float), "K": (int, float), "optimizer": str, "fmax": (int, float),
     "steps": int, "free_period": bool, "initial": str, "seed": int, "noise": (int, float),
-    "maxstep": (int, float), "traj_interval": int,
+    "maxstep": (int, float), "traj_interval": int, "checkpoint_interval": int,
+    "checkpoint_seconds": (int, float),
 }
 
 
@@ -151,15 +152,15 @@ def _relax_problems(r: dict[str, Any]) -> list[str]:
     if r["optimizer"] not in OPTIMIZERS:
         out.append(f"relax.optimizer = {r['optimizer']!r}; valid optimizers are "
                    f"{', '.join(OPTIMIZERS)}")
-    for key in ("fmax", "noise", "maxstep"):
+    for key in ("fmax", "noise", "maxstep", "checkpoint_seconds"):
         v = r[key]
         if v is not None and isinstance(v, int | float) and not (math.isfinite(v) and v >= 0
                                                                 and (v > 0 or key == "noise")):
             out.append(f"relax.{key} = {v!r} must be a positive number")
-    for key in ("steps", "traj_interval"):
+    for key, low in (("steps", 0), ("traj_interval", 1), ("checkpoint_interval", 1)):
         v = r[key]
-        if isinstance(v, int) and not isinstance(v, bool) and v < (key == "traj_interval"):
-            out.append(f"relax.{key} = {v!r} must be ≥ {int(key == 'traj_interval')}")
+        if isinstance(v, int) and not isinstance(v, bool) and v < low:
+            out.append(f"relax.{key} = {v!r} must be ≥ {low}")
     ini = r["initial"]
     if isinstance(ini, str) and ini not in INITIALS and not ini.endswith(".traj"):
         out.append(f"relax.initial = {ini!r}; valid starts are {', '.join(INITIALS)} or a "
@@ -168,6 +169,8 @@ def _relax_problems(r: dict[str, Any]) -> list[str]:
 
 
 def _type_ok(key: str, value: Any) -> bool:
+    if value is None:  # "not set" (a saved config; TOML itself has no null)
+        return key in ("period", "maxstep", "checkpoint_seconds")
     t = _TYPES[key]
     if isinstance(value, bool) and t is not bool:
         return False

@@ -1,0 +1,1 @@
+"""One module per figure of the paper, each with ``make(out, quick=False) -> dict``."""

@@ -1,0 +1,43 @@
+"""The paper's figures, by their LaTeX labels: ``aseleaf paper NAME --out DIR [--quick]``.
+
+Each figure lives in its own module under :mod:`aseleaf.figures` as
+``make(out: Path, quick: bool = False) -> dict``: it writes its files (PNG and
+PDF pictures, trajectories, meshes, tables) into ``out`` and returns a summary
+of what it measured, with ``"files"`` listing what it wrote. ``quick`` sizes
+run in under a minute.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+#: label -> (module under aseleaf.figures, one-line description)
+FIGURES: dict[str, tuple[str, str]] = {
+    "Membrane_setup": ("membrane_setup", "600×60×2 sheet, √g_xx = 0.7e^(−y/12) + 0.3e^(−y/36): "
+                       "two generations of waves"),
+    "trumpet": ("trumpet", "cylinders below (a) and above (b) the Gauss–Bonnet bound Eq. G-B6"),
+    "edge": ("edge", "l^y against l^x of Eq. r for several √g0 at fixed λ"),
+    "strip_comparison": ("strip_comparison", "analytic, Euler–Lagrange and direct minimisation "
+                         "of the L/λ = 4/3 strip"),
+    "strip_comparison2": ("strip_comparison2", "lowest-energy Euler–Lagrange solution at "
+                          "√g0 = 4/3 against the analytic one"),
+    "composite_strip": ("composite_strip", "the same strip three times as long (3λ, 3L)"),
+}
+
+
+def names() -> list[str]:
+    return list(FIGURES)
+
+
+def make(name: str, out: str | Path, quick: bool = False) -> dict[str, Any]:
+    """Make figure ``name`` into folder ``out``; returns its summary."""
+    if name not in FIGURES:
+        raise InputError(f"unknown figure {name!r}; the paper's figures are {', '.join(FIGURES)}")
+    module = importlib.import_module(f"aseleaf.figures.{FIGURES[name][0]}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return module.make(out, quick=quick)

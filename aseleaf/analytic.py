@@ -320,13 +320,14 @@ def strip_positions(material_i3: np.ndarray, sqrt_g0: float, R: float) -> np.nda
                            wavelength=wavelength(sqrt_g0, R))
 
 
-def sheet_start(atoms) -> np.ndarray:
+def sheet_start(atoms, n_periods: int | None = None) -> np.ndarray:
     """Positions of Eq. `vectors` for an x-periodic aseleaf strip, its period and metric.
 
     The centre line (material y = 0) has arclength √g_xx(0)·L over the cell's
     period λ, so √g0 = √g_xx(0) L/λ; the metric's slope sets R = −√g_xx(0)/∂y√g_xx(0).
     R is then adjusted (by less than half a period) so that a whole number of
-    periods fits the cell, which keeps the start periodic. Used by
+    periods fits the cell, which keeps the start periodic (``n_periods`` forces
+    that number, e.g. 1 for one long wave over a long strip). Used by
     ``aseleaf.relax(..., initial="analytic")``.
     """
     from .errors import InputError
@@ -350,7 +351,8 @@ def sheet_start(atoms) -> np.ndarray:
                          f"with y (∂√g_xx/∂y = {ds0:.4g} at y = 0)")
     R = -s0 / ds0
     arc, Theta = s0 * spec.material_length, theta_period(sqrt_g0)
-    n_periods = max(1, round(arc / (R * Theta)))
+    if n_periods is None:
+        n_periods = max(1, round(arc / (R * Theta)))
     R_fit = arc / (n_periods * Theta)
     X = calc.lattice.material_i3.copy()
     X[:, 0] *= s0

@@ -43,6 +43,36 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quiet", action="store_true", help="no progress bar or optimizer log")
     p.set_defaults(func=cmd_relax)
 
+    p = sub.add_parser("shoot", help="Euler–Lagrange solution of Eq. VAR4 by shooting")
+    p.add_argument("--sqrt-g0", required=True, help="L/λ, e.g. 4/3")
+    p.add_argument("--theta-f", required=True, help="period in θ, e.g. pi")
+    p.add_argument("--C1", default="2", help="bending modulus of Eq. MIN1 (default 2)")
+    p.add_argument("--C2", default="3", help="torsion modulus of Eq. MIN1 (default 3)")
+    p.add_argument("--guess", help="u4,phidot0,px to start from (default: the analytic solution)")
+    p.add_argument("--segments", type=float, default=None,
+                   help="multiple-shooting segment length in θ (default: single shooting)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_shoot)
+
+    p = sub.add_parser("paper", help="make a figure of the paper by its label")
+    p.add_argument("name", nargs="?", help="figure label (see --list)")
+    p.add_argument("--out", help="output folder")
+    p.add_argument("--quick", action="store_true", help="small sizes, under a minute")
+    p.add_argument("--list", action="store_true", help="list the figures")
+    p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser("export", help="write a relaxed sheet as a mesh (GLB, PLY, STL, OBJ)")
+    p.add_argument("traj")
+    p.add_argument("out", help="mesh file; the suffix picks the format")
+    p.add_argument("--closed", action="store_true", help="both faces closed into a solid")
+    p.add_argument("--color-by", default="energy", help="energy or height (default energy)")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("plot", help="energy and fmax against optimizer step")
+    p.add_argument("traj")
+    p.add_argument("--out", help="PNG or PDF (default: beside the trajectory)")
+    p.set_defaults(func=cmd_plot)
+
     p = sub.add_parser("info", help="describe an aseleaf trajectory")
     p.add_argument("traj")
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -145,6 +175,88 @@ def _config_changes(saved: dict, now: dict):
     from .relax import _diff
 
     yield from _diff(_without_steps(saved), _without_steps(now))
+
+
+def _number(text: str, name: str) -> float:
+    """A number from text like ``4/3`` or ``pi``, through the safe expression parser."""
+    import math
+
+    import numpy as np
+
+    from .metric import MetricError, compile_expression
+
+    try:
+        value = float(compile_expression(text)(np.array(0.0), np.array(0.0)))
+    except MetricError as exc:
+        raise InputError(f"{name} = {text!r} is not a number: {exc}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{name} = {text!r} is not a finite number")
+    return value
+
+
+def cmd_shoot(args) -> int:
+    from . import elastica
+
+    sqrt_g0 = _number(args.sqrt_g0, "--sqrt-g0")
+    theta_f = _number(args.theta_f, "--theta-f")
+    C1, C2 = _number(args.C1, "--C1"), _number(args.C2, "--C2")
+    guess = None
+    if args.guess:
+        parts = args.guess.split(",")
+        if len(parts) != 3:
+            raise InputError(f"--guess takes u4,phidot0,px (three numbers), got {args.guess!r}")
+        guess = tuple(_number(t, "--guess") for t in parts)
+    try:
+        sol = elastica.shoot(sqrt_g0=sqrt_g0, theta_f=theta_f, C1=C1, C2=C2, guess=guess,
+                             **({} if args.segments is None else
+                                {"segment_length": args.segments}))
+    except elastica.ShootingError as exc:
+        print(f"aseleaf: shooting failed: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    d = sol.to_dict()
+    if args.json:
+        print(json.dumps(d, indent=2))
+    else:
+        print(f"u4(0) = {d['u4']:.6f}  phidot(0) = {d['phidot0']:.6f}  px = {d['px']:.6f}  "
+              f"theta_f = {d['theta_f']:.6f}  sqrt_g0 = {d['sqrt_g0']:.6f}  "
+              f"E = {d['energy']:.6f} K a^3 (L = 200, R = 200/pi)")
+    return 0
+
+
+def cmd_paper(args) -> int:
+    from . import paper
+
+    if args.list or not args.name:
+        for name, (_, what) in paper.FIGURES.items():
+            print(f"{name:<18} {what}")
+        return 0
+    if not args.out:
+        raise InputError("aseleaf paper NAME needs --out DIR")
+    summary = paper.make(args.name, args.out, quick=args.quick)
+    from .io import write_json_atomic
+
+    write_json_atomic(Path(args.out) / f"{args.name}.json", summary)
+    for f in summary.get("files", []):
+        print(f)
+    return 0
+
+
+def cmd_export(args) -> int:
+    from . import mesh
+
+    path = mesh.export(args.traj, args.out, closed=args.closed, color_by=args.color_by)
+    print(path)
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from . import plots
+
+    out = args.out or str(Path(args.traj).with_suffix(".png"))
+    print(plots.convergence(args.traj, out))
+    return 0
 
 
 def cmd_info(args) -> int:

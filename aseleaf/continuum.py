@@ -76,7 +76,7 @@ def _samples(phidot: ArrayLike, psidot: ArrayLike, theta: ArrayLike):
     psi_n = np.asarray(psidot, dtype=float)
     theta_n = np.asarray(theta, dtype=float)
     if theta_n.ndim != 1 or theta_n.size < 3:
-        raise ValueError(f"theta must be a 1-d grid of at least 3 angles, got shape {theta_n.shape}")
+        raise ValueError(f"theta must be a 1-d grid of >= 3 angles, got shape {theta_n.shape}")
     for name, arr in (("phidot", phi_n), ("psidot", psi_n)):
         if arr.shape != theta_n.shape:
             raise ValueError(f"{name} has shape {arr.shape}; it must match theta {theta_n.shape}")
@@ -109,10 +109,10 @@ def dominanta_energy(
     K: float = 1.0,
     a: float = 1.0,
 ) -> float:
-    """Eq. `dominanta`: 𝒦 a t² w/R² ∫ dx (3g0ψ̇² + 2g0²φ̇²)/√3, with √g0 x = Rθ (Eq. `angle_relation`).
+    """Eq. `dominanta`: 𝒦 a t² w/R² ∫ dx (3g0ψ̇² + 2g0²φ̇²)/√3.
 
-    The prefactor's L and the 1/L of the mean cancel; x runs over the grid
-    ``theta`` mapped by dx = R dθ/√g0.
+    x is related to θ by Eq. `angle_relation`, √g0 x = Rθ, so dx = R dθ/√g0;
+    the prefactor's L and the 1/L of the mean cancel.
     """
     if not g0 > 0:
         raise ValueError(f"g0 must be positive, got {g0!r}")

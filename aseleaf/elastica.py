@@ -219,7 +219,10 @@ class Solution:
         """λ = L/√g0."""
         return self.length(R) / self.sqrt_g0
 
-    def energy_per_length(self, t: float = PAPER_T, w: float = PAPER_W, R: float = PAPER_R) -> float:
+    def energy_per_length(
+        self, t: float = PAPER_T, w: float = PAPER_W, R: float = PAPER_R
+    ) -> float:
+        """E/L in 𝒦a² (E of :meth:`energy`, L = Rθf)."""
         return self.energy(t, w, R) / self.length(R)
 
     # ---- conserved quantities
@@ -419,23 +422,26 @@ def _residual(z, mesh: _Mesh, sqrt_g0, C1, C2, rtol, atol, jac=True):
     return F, Jz
 
 
-def _gauss_newton(z, mesh, sqrt_g0, C1, C2, extra, tol, rtol, atol, max_iter=25):
-    """Solve F(z) = 0 together with one extra row (g, dg/dz) = extra(z)."""
-    scale = 1.0
+def _gauss_newton(z, mesh, sqrt_g0, C1, C2, row, value, tol, rtol, atol, max_iter=25):
+    """Solve F(z) = 0 together with the linear condition row · z = value.
+
+    Gauss–Newton on the consistent over-determined system; gives up as soon as
+    the residual more than doubles (the predictor left the basin).
+    """
+    err_prev = math.inf
     for _ in range(max_iter):
         F, Jz = _residual(z, mesh, sqrt_g0, C1, C2, rtol, atol)
-        g, dg = extra(z)
-        Fa, Ja = np.append(F, g), np.vstack([Jz, dg])
+        Fa, Ja = np.append(F, row @ z - value), np.vstack([Jz, row])
         err = float(np.max(np.abs(Fa)))
-        if not np.isfinite(err):
-            raise ShootingError("residual is not finite")
+        if not np.isfinite(err) or err > 2.0 * err_prev:
+            raise ShootingError(f"Gauss–Newton diverged: residual {err:.3e} after {err_prev:.3e}")
         if err < tol:
             return z, err, Jz
         dz = np.linalg.lstsq(Ja, -Fa, rcond=None)[0]
         step = float(np.max(np.abs(dz[:4])))
-        if step > 2.0 * scale:  # damp wild steps on the (u4, φ̇0, p_x, θh) block
-            dz *= 2.0 * scale / step
-        z = z + dz
+        if step > 2.0:  # damp wild steps on the (u4, φ̇0, p_x, θh) block
+            dz *= 2.0 / step
+        z, err_prev = z + dz, err
     raise ShootingError(f"Gauss–Newton did not converge: residual {err:.3e} > tol {tol:.1e}")
 
 
@@ -524,6 +530,16 @@ def _build(z, mesh, C1, C2, rtol, atol, err) -> Solution:
                     segments=m, _forward_end=y_end, continuity_defect=defect)
 
 
+def _validate(sol: Solution, sqrt_g0: float, check_tol: float) -> None:
+    """Reject solutions whose forward integration does not close (single-shooting blow-up)."""
+    bad = max(sol.max_periodicity_residual, sol.continuity_defect, abs(sol.sqrt_g0 - sqrt_g0))
+    if not bad < check_tol:
+        raise ShootingError(
+            f"theta_f={sol.theta_f:.6g}: forward integration misses the periodic orbit by "
+            f"{bad:.2e} > check_tol={check_tol:.1e}; use a shorter segment_length"
+        )
+
+
 def shoot(
     sqrt_g0: float,
     theta_f: float,
@@ -532,6 +548,7 @@ def shoot(
     guess: tuple[float, float, float] | Solution | None = None,
     tol: float = 1e-10,
     segment_length: float = math.inf,
+    check_tol: float = 1e-6,
     rtol: float = 1e-12,
     atol: float = 1e-12,
 ) -> Solution:
@@ -540,7 +557,9 @@ def shoot(
     Residuals at θh = θf/2 (module docstring): ψ̇(θh) = 0, r̂1(θh) ∥ x̂ (r̂2ˣ = r̂3ˣ = 0),
     √g0 lˣ(θh) = θh, and θh = θf/2.  ``segment_length`` < ∞ splits [0, θh] into
     segments (multiple shooting).  ``guess`` is (u4, φ̇0, p_x) or a nearby
-    Solution; by default :func:`analytic_initial_values`.
+    Solution; by default :func:`analytic_initial_values`.  The result is
+    rejected (ShootingError) if its forward integration misses the periodic
+    orbit by more than ``check_tol`` (see :meth:`Solution.periodicity_residuals`).
     """
     _check_C(C1, C2)
     if not sqrt_g0 > 1:
@@ -556,12 +575,43 @@ def shoot(
         z = _z_from_values(u4, ph, px, theta_h, mesh, C1, C2, rtol, atol)
     e3 = np.zeros(z.size)
     e3[3] = 1.0
-    z, err, _ = _gauss_newton(z, mesh, sqrt_g0, C1, C2, lambda z: (z[3] - theta_h, e3),
-                              tol, rtol, atol)
-    return _build(z, mesh, C1, C2, rtol, atol, err)
+    z, err, _ = _gauss_newton(z, mesh, sqrt_g0, C1, C2, e3, theta_h, tol, rtol, atol)
+    sol = _build(z, mesh, C1, C2, rtol, atol, err)
+    _validate(sol, sqrt_g0, check_tol)
+    return sol
 
 
 # --------------------------------------------------------------------------- continuation
+
+
+def _rotate_x(y_m9: np.ndarray, beta_m: np.ndarray) -> np.ndarray:
+    """Rotate r̂1, r̂2 of states (m, ≥9) about x̂ by angles β_m (a symmetry when p ∥ x̂)."""
+    out = np.array(y_m9, dtype=float, copy=True)
+    c, s = np.cos(beta_m), np.sin(beta_m)
+    for i in (3, 6):
+        vy, vz = y_m9[:, i + 1], y_m9[:, i + 2]
+        out[:, i + 1], out[:, i + 2] = c * vy - s * vz, s * vy + c * vz
+    return out
+
+
+def _inserted(sol: Solution, theta_h: float, mesh: _Mesh) -> np.ndarray:
+    """Unknowns for half period ``theta_h`` > θf/2: a piece of the solution's own middle
+    (helical on long branches) is inserted at θf/4, the later part turned about x̂ by the
+    frame's rotation rate there, so the end condition r̂1(θh) ∥ x̂ still holds."""
+    mid = 0.25 * sol.theta_f
+    delta = theta_h - 2.0 * mid
+    y_mid = sol.state([mid])[0]
+    f = _rhs_aug(mid, y_mid, sol.px, sol.C1, sol.C2)
+    r = y_mid[3:9].reshape(2, 3)
+    dr = f[3:9].reshape(2, 3)
+    r3, dr3 = np.cross(r[0], r[1]), np.cross(dr[0], r[1]) + np.cross(r[0], dr[1])
+    rate = 0.5 * (np.cross(r[0], dr[0]) + np.cross(r[1], dr[1]) + np.cross(r3, dr3))[0]
+    theta_k = np.arange(1, mesh.m) / mesh.m * theta_h
+    src_k = np.where(theta_k <= mid, theta_k, np.maximum(theta_k - delta, mid))
+    beta_k = rate * np.clip(theta_k - mid, 0.0, delta)
+    X = _rotate_x(sol.state(src_k), beta_k)[:, :_NSTATE] if mesh.m > 1 else np.zeros((0, 9))
+    return np.concatenate([[sol.u4, sol.phidot0, sol.px, theta_h], X.ravel()])
+
 
 
 def _tangent(Jz: np.ndarray, prev4: np.ndarray | None) -> np.ndarray:
@@ -582,9 +632,10 @@ def iter_continuation(
     method: str = "arclength",
     ds: float = 0.05,
     ds_min: float = 1e-4,
-    ds_max: float = 0.5,
+    ds_max: float = 2.0,
     segment_length: float = math.pi / 2,
     tol: float = 1e-10,
+    check_tol: float = 1e-6,
     max_steps: int = 10_000,
     rtol: float = 1e-12,
     atol: float = 1e-12,
@@ -593,15 +644,19 @@ def iter_continuation(
 
     ``method="arclength"``: pseudo-arclength in (u4, φ̇0, p_x, θh) with a tangent
     predictor (passes folds in θf).  ``method="natural"``: steps of ``ds`` in
-    θh = θf/2 with a secant predictor.  ``segment_length`` sets multiple
-    shooting (math.inf = single shooting).  Steps halve on failure and the
-    generator stops quietly when ds < ``ds_min``.
+    θh = θf/2 with a secant predictor.  ``method="insert"``: steps of ``ds`` in
+    θh, predicted by inserting a stretch of the solution's middle (helical on
+    long branches, see :func:`_inserted`): large steps, no folds.
+    ``segment_length`` sets multiple shooting (math.inf = single shooting).
+    A step fails when Gauss–Newton does not converge or the forward check
+    exceeds ``check_tol``; steps halve on failure and the generator stops
+    quietly when ds < ``ds_min``.
     """
-    if method not in ("arclength", "natural"):
-        raise ValueError(f"method must be 'arclength' or 'natural', got {method!r}")
+    if method not in ("arclength", "natural", "insert"):
+        raise ValueError(f"method must be 'arclength', 'natural' or 'insert', got {method!r}")
     if start is None:
         start = shoot(sqrt_g0, analytic_initial_values(sqrt_g0, C1, C2)[3], C1, C2, tol=tol,
-                      segment_length=segment_length, rtol=rtol, atol=atol)
+                      segment_length=segment_length, check_tol=check_tol, rtol=rtol, atol=atol)
     sol, prev = start, None
     yield sol
     mesh = _mesh_for(0.5 * sol.theta_f, segment_length)
@@ -612,34 +667,35 @@ def iter_continuation(
         if sol.theta_f >= theta_f_stop:
             return
         try:
-            if method == "arclength":
+            row, trial = np.zeros(z.size), mesh
+            if method == "arclength":  # tangent predictor, corrector ⟂ tangent in 4-space
                 zp = z + ds * t
-                t4, zp4 = t[:4].copy(), zp[:4].copy()
-                dg = np.zeros(z.size)
-                dg[:4] = t4
-                extra = lambda zz: (float(t4 @ (zz[:4] - zp4)), dg)  # noqa: E731
-            else:
-                th_new = z[3] + ds
+                row[:4] = t[:4]
+            elif method == "natural":  # secant predictor, θh fixed
                 zp = z.copy() if prev is None else z + (z - prev) * ds / (z[3] - prev[3])
-                zp[3] = th_new
-                dg = np.zeros(z.size)
-                dg[3] = 1.0
-                extra = lambda zz: (zz[3] - th_new, dg)  # noqa: E731
-            z_new, err, Jz = _gauss_newton(zp, mesh, sqrt_g0, C1, C2, extra, tol, rtol, atol,
-                                           max_iter=10)
-            new = _build(z_new, mesh, C1, C2, rtol, atol, err)
+                zp[3] = z[3] + ds
+                row[3] = 1.0
+            else:  # insert helix in the middle, θh fixed
+                trial = _mesh_for(z[3] + ds, segment_length)
+                zp = _inserted(sol, z[3] + ds, trial)
+                row = np.zeros(zp.size)
+                row[3] = 1.0
+            z_new, err, Jz = _gauss_newton(zp, trial, sqrt_g0, C1, C2, row, row @ zp, tol,
+                                           rtol, atol, max_iter=8)
+            new = _build(z_new, trial, C1, C2, rtol, atol, err)
+            _validate(new, sqrt_g0, check_tol)
         except (ShootingError, np.linalg.LinAlgError, ValueError):
             ds *= 0.5
             if ds < ds_min:
                 return
             continue
-        prev, z, sol = z, z_new, new
+        prev, z, sol, mesh = z, z_new, new, trial
         yield sol
         if method == "arclength":
             t = _tangent(Jz, t[:4])
-        ds = min(ds * 1.3, ds_max)
+        ds = min(ds * 1.5, ds_max)
         m_new = _mesh_for(z[3], segment_length)
-        if m_new.m != mesh.m:  # re-mesh: read the new nodes off the dense output
+        if m_new.m != mesh.m and method != "insert":  # re-mesh from the dense output
             mesh, prev = m_new, None
             z = _z_from_solution(sol, mesh)
             _, Jz = _residual(z, mesh, sqrt_g0, C1, C2, rtol, atol)

@@ -147,6 +147,13 @@ def _compile_node(node: ast.AST, text: str) -> Scalar:
 # ---------------------------------------------------------------------------
 # Metric objects
 # ---------------------------------------------------------------------------
+def _first_bad(bad: np.ndarray, x, y) -> tuple[int, float, float]:
+    """Flat index and material (x, y) of the first True in ``bad``."""
+    k = int(np.flatnonzero(bad.ravel())[0])
+    return (k, float(np.broadcast_to(x, bad.shape).ravel()[k]),
+            float(np.broadcast_to(y, bad.shape).ravel()[k]))
+
+
 class Metric:
     """A symmetric in-plane metric g(x, y). Subclasses implement :meth:`tensor`."""
 
@@ -167,9 +174,7 @@ class Metric:
             bad = ~(np.isfinite(gxx) & np.isfinite(gxy) & np.isfinite(gyy)
                     & (gxx > 0) & (gxx * gyy - gxy**2 > 0))
         if np.any(bad):
-            k = int(np.flatnonzero(bad.ravel())[0])
-            xb = float(np.broadcast_to(x, bad.shape).ravel()[k])
-            yb = float(np.broadcast_to(y, bad.shape).ravel()[k])
+            k, xb, yb = _first_bad(bad, x, y)
             vals = (float(gxx.ravel()[k]), float(gxy.ravel()[k]), float(gyy.ravel()[k]))
             raise MetricError(
                 f"metric {self.describe()} is not positive definite at material "
@@ -223,8 +228,7 @@ class DiagonalMetric(Metric):
         with np.errstate(invalid="ignore"):
             bad = ~(np.isfinite(s) & (s > 0))
         if np.any(bad):
-            k = int(np.flatnonzero(bad.ravel())[0])
-            yb = float(np.broadcast_to(y, bad.shape).ravel()[k])
+            k, _, yb = _first_bad(bad, x, y)
             raise MetricError(
                 f"√g_xx = {float(s.ravel()[k]):.6g} at material row y = {yb:.6g} for metric "
                 f"{self.describe()}; √g_xx must be finite and positive everywhere on the sheet")
@@ -406,9 +410,7 @@ class Expression(Metric):
             s = np.broadcast_to(self.sqrt_gxx(x, y), np.broadcast(x, y).shape)
         bad = ~(np.isfinite(s) & (s > 0))
         if np.any(bad):
-            k = int(np.flatnonzero(bad.ravel())[0])
-            xb = float(np.broadcast_to(x, bad.shape).ravel()[k])
-            yb = float(np.broadcast_to(y, bad.shape).ravel()[k])
+            k, xb, yb = _first_bad(bad, x, y)
             raise MetricError(
                 f"√g_xx = {self.text!r} is {float(s.ravel()[k]):.6g} at material row "
                 f"y = {yb:.6g} (x = {xb:.6g}); it must be finite and positive everywhere "

@@ -31,7 +31,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
               "origin": "center", "a": 1.0, "K": 1.0},
     "relax": {"optimizer": "FIRE", "fmax": 1e-4, "steps": 100_000, "free_period": False,
               "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
-              "traj_interval": 10, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
+              "traj_interval": 100, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
 }
 _TYPES = {
     "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),

@@ -20,6 +20,9 @@ three are independent: with (u4(0), φ̇(0), p_x) this leaves a one-parameter
 family at fixed √g0, parametrised by θf.  The four residuals are solved by
 Gauss–Newton (consistent over-determined system), optionally split into
 segments (multiple shooting) to tame the exponential growth of errors.
+
+Along the √g0 = 4/3 branch, long periods become helices of torsion ±1/√(g0 − 1)
+(φ̇ = 0) joined by perversions at θ = 0, θf/2 (examples/elastica_branch.py).
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ _X0_FRAME = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
 
 
 class ShootingError(RuntimeError):
-    """Raised when the Gauss–Newton shooting does not converge."""
+    """Shooting failed: no convergence, or the orbit found does not close when integrated."""
 
 
 # --------------------------------------------------------------------------- equations
@@ -147,9 +150,10 @@ def _check_C(C1: float, C2: float) -> None:
 class Solution:
     """One period θ ∈ [0, θf] of a solution of Eq. `VAR4`, with dense output.
 
-    ``nodes`` are the θ at which integration segments start (and θf); a plain
-    :func:`integrate` has one segment, a multiple-shooting result several.
-    Lengths are for R = 1 unless a method takes R.
+    ``nodes`` are the θ at which the dense-output pieces start (and θf).  A plain
+    :func:`integrate` has one piece; a :func:`shoot` result has its ``segments``
+    on [0, θf/2] and their mirror image 𝓡 on [θf/2, θf].  Lengths are for R = 1
+    unless a method takes R.
     """
 
     u4: float

@@ -131,7 +131,7 @@ def relax(
     seed: int | None = 0,
     noise: float = 1e-3,
     maxstep: float | None = None,
-    traj_interval: int = 10,
+    traj_interval: int = 100,
     progress: bool | None = None,
     checkpoint: str | Path | None = None,
     checkpoint_interval: int = 500,

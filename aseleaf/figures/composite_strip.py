@@ -7,6 +7,7 @@ one-period energy (the paper: 4.08 < 3 × 1.37 𝒦a³).
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from .. import plots, strips
@@ -16,7 +17,7 @@ from ..relax import relax
 
 def make(out: Path, quick: bool = False) -> dict:
     s3 = strips.PaperStrip(periods=3)
-    fmax, steps = (1e-2, 3000) if quick else (1e-4, 60_000)
+    fmax, steps = (1e-2, 3000) if quick else (1e-4, 40_000)
     one = strips.sheet()
     r1 = relax(one, fmax=fmax, steps=steps, initial="analytic", progress=False)
     starts = {"three short waves": lambda at: sheet_start(at, n_periods=3)}
@@ -33,8 +34,10 @@ def make(out: Path, quick: bool = False) -> dict:
         name = label.replace(" ", "_").replace("+", "and")
         traj = out / f"composite_{name}.traj"
         r = relax(at, fmax=fmax, steps=steps, initial="current" if start else "flat",
-                  noise=0.05, trajectory=traj, progress=False)
+                  noise=0.05, trajectory=traj, traj_interval=1000, progress=False)
         summary["runs"][label] = {**r.todict(), "below_three_times_one": r.energy < 3 * r1.energy}
+        print(f"composite_strip: {label}: E = {r.energy:.6f} K a^3 after {r.steps} steps "
+              f"(fmax {r.fmax:.2e}, {r.wall_s:.0f} s)", file=sys.stderr, flush=True)
         files.append(traj)
         if best is None or r.energy < best[1].energy:
             best = (label, r)

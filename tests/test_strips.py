@@ -77,3 +77,15 @@ def test_cli_paper_list_and_unknown(capsys, tmp_path):
     assert all(name in listed for name in paper.FIGURES)
     assert main(["paper", "Fig9", "--out", str(tmp_path)]) == 2
     assert "unknown figure 'Fig9'" in capsys.readouterr().err
+
+
+def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
+    """NOTES.md: 1.2075 is E·200/L on the 2:3 branch, not a total energy."""
+    s = paper.make("strip_comparison2", tmp_path, quick=True)
+    assert s["theta_f_of_paper_value_over_pi"] == pytest.approx(1.1305, abs=1e-3)
+    sol = s["solution_at_paper_value"]
+    assert sol["energy_200_over_L"] == pytest.approx(1.2075, abs=1e-9)
+    assert sol["sqrt_g0"] == pytest.approx(4 / 3, abs=1e-8)
+    e = [b["E_200_over_L"] for b in s["branch"]]
+    assert all(b < a for a, b in zip(e, e[1:], strict=False))  # falls along the branch
+    assert all(os.path.getsize(f) > 1000 for f in s["files"])

@@ -66,9 +66,20 @@ def analytic_energy(s: PaperStrip = PAPER, n: int = 4001) -> float:
                                      t=s.t, w=s.w, R=s.R)
 
 
-def euler_lagrange(s: PaperStrip = PAPER) -> elastica.Solution:
-    """The shooting solution with θf = one analytic period (paper: 1.3557 𝒦a³ per period)."""
-    return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=analytic.theta_period(s.sqrt_g0))
+def euler_lagrange(s: PaperStrip = PAPER, waves: int | None = None) -> elastica.Solution:
+    """The Eq. `VAR4` solution whose one period spans the strip in ``waves`` waves.
+
+    ``waves`` defaults to the strip's number of analytic periods (θf = 2π/|α|,
+    1.3557 𝒦a³ per period for the paper's strip); ``waves=1`` is one long wave
+    over the whole strip, θf = periods·2π/|α|, reached by continuation along
+    the branch at fixed √g0.
+    """
+    theta_1 = analytic.theta_period(s.sqrt_g0)
+    theta_f = theta_1 * s.periods / (s.periods if waves is None else waves)
+    if theta_f <= theta_1 * (1 + 1e-12):
+        return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f)
+    *_, last = elastica.continuation(s.sqrt_g0, theta_f, method="arclength")
+    return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f, guess=last)
 
 
 def sheet(s: PaperStrip = PAPER):

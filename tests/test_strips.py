@@ -89,3 +89,12 @@ def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
     e = [b["E_200_over_L"] for b in s["branch"]]
     assert all(b < a for a, b in zip(e, e[1:], strict=False))  # falls along the branch
     assert all(os.path.getsize(f) > 1000 for f in s["files"])
+
+
+def test_composite_strip_quick_long_wave_is_lower(tmp_path):
+    """3λ, 3L (Fig. `composite_strip`): one long Eq. VAR4 wave beats three short waves."""
+    s = paper.make("composite_strip", tmp_path, quick=True)
+    runs = s["runs"]
+    assert runs["one long Euler-Lagrange wave"]["energy"] < 0.7 * runs["three short waves"]["energy"]
+    assert s["euler_lagrange_long_wave"]["theta_f_over_pi"] == pytest.approx(3.0)
+    assert s["lowest"] == "one long Euler-Lagrange wave"

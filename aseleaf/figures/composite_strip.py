@@ -1,8 +1,10 @@
 """Fig. `composite_strip`: the Fig. `strip_comparison` strip with λ and L three times as long.
 
-Relaxed from several starts (three short analytic waves, one long analytic
-wave, flat with noise); the summary compares each energy with three times the
-one-period energy (the paper: 4.08 < 3 × 1.37 𝒦a³).
+The paper relaxed it to 4.08 𝒦a³ < 3 × 1.37 and read that as a hint that
+periodic solutions do not minimise the energy. Here it is relaxed from three
+starts: three short analytic waves (Eq. `vectors`), one long Euler–Lagrange
+wave (Eq. `VAR4` with θf = 3π, the same √g0 = 4/3), and flat with noise. The
+summary compares each with three times the one-period energy.
 """
 
 from __future__ import annotations
@@ -20,18 +22,20 @@ def make(out: Path, quick: bool = False) -> dict:
     fmax, steps = (1e-2, 3000) if quick else (1e-4, 40_000)
     one = strips.sheet()
     r1 = relax(one, fmax=fmax, steps=steps, initial="analytic", progress=False)
-    starts = {"three short waves": lambda at: sheet_start(at, n_periods=3)}
+    long_wave = strips.euler_lagrange(s3, waves=1)
+    starts = {"three short waves": lambda at: sheet_start(at, n_periods=3),
+              "one long Euler-Lagrange wave": lambda at: strips.el_positions(at, long_wave, s3)}
     if not quick:
-        starts["one long wave"] = lambda at: sheet_start(at, n_periods=1)
         starts["flat + noise"] = None
     summary = {"one_period": r1.todict(), "three_times_one_period": 3 * r1.energy,
+               "euler_lagrange_long_wave": long_wave.to_dict(),
                "paper": {"composite": 4.08, "three_times_one_period": 3 * 1.37}, "runs": {}}
     files, best = [], None
     for label, start in starts.items():
         at = strips.sheet(s3)
         if start is not None:
             at.positions = start(at)
-        name = label.replace(" ", "_").replace("+", "and")
+        name = label.replace(" ", "_").replace("+", "and").replace("-", "_")
         traj = out / f"composite_{name}.traj"
         r = relax(at, fmax=fmax, steps=steps, initial="current" if start else "flat",
                   noise=0.05, trajectory=traj, traj_interval=1000, progress=False)

@@ -94,7 +94,7 @@ def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
 def test_composite_strip_quick_long_wave_is_lower(tmp_path):
     """3λ, 3L (Fig. `composite_strip`): one long Eq. VAR4 wave beats three short waves."""
     s = paper.make("composite_strip", tmp_path, quick=True)
-    runs = s["runs"]
-    assert runs["one long Euler-Lagrange wave"]["energy"] < 0.7 * runs["three short waves"]["energy"]
+    long, short = s["runs"]["one long Euler-Lagrange wave"], s["runs"]["three short waves"]
+    assert long["energy"] < 0.7 * short["energy"]
     assert s["euler_lagrange_long_wave"]["theta_f_over_pi"] == pytest.approx(3.0)
     assert s["lowest"] == "one long Euler-Lagrange wave"

@@ -10,6 +10,7 @@ All three share one strip: L = 200 a, 12 rows (w = 11√(3/4) a), two layers
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -79,7 +80,8 @@ def euler_lagrange(s: PaperStrip = PAPER, waves: int | None = None) -> elastica.
     if theta_f <= theta_1 * (1 + 1e-12):
         return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f)
     *_, last = elastica.continuation(s.sqrt_g0, theta_f, method="arclength")
-    return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f, guess=last)
+    return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f, guess=last,
+                          segment_length=math.pi / 2)  # multiple shooting: long periods
 
 
 def sheet(s: PaperStrip = PAPER):

@@ -79,8 +79,9 @@ def euler_lagrange(s: PaperStrip = PAPER, waves: int | None = None) -> elastica.
     theta_f = theta_1 * s.periods / (s.periods if waves is None else waves)
     if theta_f <= theta_1 * (1 + 1e-12):
         return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f)
-    *_, last = elastica.continuation(s.sqrt_g0, theta_f, method="arclength")
-    return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f, guess=last,
+    branch = elastica.continuation(s.sqrt_g0, theta_f, method="arclength")
+    nearest = min(branch, key=lambda sol: abs(sol.theta_f - theta_f))
+    return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f, guess=nearest,
                           segment_length=math.pi / 2)  # multiple shooting: long periods
 
 

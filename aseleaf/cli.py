@@ -1,8 +1,12 @@
 """The ``aseleaf`` command.
 
-    aseleaf relax CONFIG.toml --out DIR    relax a sheet; DIR/leaf.traj, DIR/summary.json
+    aseleaf relax CONFIG.toml --out DIR    relax a sheet; DIR/leaf.traj, leaf.glb, summary.json
     aseleaf relax --resume --out DIR       continue a stopped run from DIR/checkpoint.npz
     aseleaf info X.traj                    what a trajectory holds
+    aseleaf shoot --sqrt-g0 4/3 --theta-f pi [--json]   Euler–Lagrange solution (Eq. VAR4)
+    aseleaf paper NAME --out DIR [--quick] a figure of the paper by its label (--list)
+    aseleaf export X.traj leaf.glb         mesh of a relaxed sheet (GLB, PLY, STL, OBJ)
+    aseleaf plot X.traj [--out PNG]        energy and fmax against optimizer step
 
 Bad input ends in one line on stderr and exit code 2, never a traceback; a
 run that diverges exits 3; one stopped by Ctrl-C or SIGTERM exits 130 after
@@ -157,6 +161,9 @@ def cmd_relax(args) -> int:
                     "period": float(atoms.cell[0, 0]) if atoms.pbc[0] else None})
     if args.config:
         summary["config_file"] = str(Path(args.config).resolve())
+    from .mesh import export
+
+    summary["mesh"] = str(export(atoms, out / "leaf.glb"))
     write_json_atomic(paths["summary.json"], summary)
     print(f"energy {summary['energy']:.6f} K a^3  fmax {summary.get('fmax', float('nan')):.2e}  "
           f"steps {summary.get('steps', '?')}  converged {summary['converged']}"

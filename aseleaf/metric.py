@@ -463,7 +463,7 @@ def from_dict(spec: dict[str, Any] | Metric) -> Metric:
     if kind is None:
         raise MetricError("the metric needs either sqrt_gxx = \"expression\" or kind = one of "
                           f"{', '.join(sorted(_KINDS))}")
-    if kind not in _KINDS:
+    if not isinstance(kind, str) or kind not in _KINDS:
         raise MetricError(f"unknown metric kind {kind!r}; valid kinds are "
                           f"{', '.join(sorted(_KINDS))}")
     if kind == "table" and "file" in spec:

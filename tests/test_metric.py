@@ -122,6 +122,7 @@ def test_check_names_the_bad_row(m, match):
     "spec, match",
     [
         ({"kind": "spline"}, "unknown metric kind 'spline'"),
+        ({"kind": []}, "unknown metric kind \\[\\]"),
         ({"kind": "linear", "sqrt_g0": 1, "radius": 3}, "unknown key.*radius.*allowed keys"),
         ({"kind": "linear", "sqrt_g0": -1}, "sqrt_g0 must be a positive"),
         ({"kind": "inverse", "k": "big"}, "k must be a number"),

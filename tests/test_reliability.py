@@ -26,6 +26,7 @@ def _strip():
                                                     ("FIRE2", False), ("FIRE", True)])
 def test_resumed_run_follows_the_uninterrupted_one(tmp_path, optimizer, free_period):
     kw = dict(fmax=1e-9, optimizer=optimizer, free_period=free_period, progress=False,
+              traj_interval=10,
               handle_signals=False)
     ref = _strip()
     r_ref = aseleaf.relax(ref, steps=240, **kw)
@@ -247,4 +248,4 @@ def test_no_stray_files_after_a_finished_run(tmp_path):
     cfg.write_text(CFG.format(steps=30))
     out = tmp_path / "out"
     assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
-    assert sorted(os.listdir(out)) == ["checkpoint.npz", "leaf.traj", "summary.json"]
+    assert sorted(os.listdir(out)) == ["checkpoint.npz", "leaf.glb", "leaf.traj", "summary.json"]

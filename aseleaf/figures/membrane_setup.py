@@ -1,0 +1,288 @@
+"""Fig. `Membrane_setup`: a sheet stretched at one edge, √g_xx = 0.7e^(−y/12) + 0.3e^(−y/36).
+
+The sheet is nx × ny × 2 = 600 × 60 × 2 atoms (72,000), material y = 0 at the
+edge (``origin="edge"``), so the metric is 1 at y = 0 and decays to
+√g_far = √g_xx(y_far) ≈ 0.081 on the far side (y_far = 51.4 a, the last row of
+the mid-surface).
+
+Which edge is stretched. Only ratios of rest lengths along one row matter to
+the shape, so the question is what holds the sheet. As in the paper's
+numerical convention (Sec. V: g_xx is g0 at y = 0 and falls towards the
+reference value on the far side; the strips of Fig. `strip_comparison` have
+their ends held at λ = L/√g0), the far side is the reference: the strip is
+x-periodic with period
+
+    λ = L · √g_xx(y_far),   L = nx·a,
+
+so the far edge is at its rest length and the edge at y = 0, whose rest
+length is L, is longer than the bulk by √g_xx(0)/√g_xx(y_far) ≈ 12.3. With free
+ends instead the rows would shorten freely and the sheet would coil in its
+plane (a fan wound 1.5 times round) rather than ripple; that is not the figure.
+
+How it is relaxed. Starting flat at the full metric crushes the edge 12-fold
+in x at once, and it crumples at the lattice scale. The metric is ramped
+instead, the far side kept at rest and the edge at rest length L throughout:
+stage k = 1..``stages`` has √g_s = (1 − s) + s(0.7e^(−y/12) + 0.3e^(−y/36)) with
+period λ_s = L √g_s(y_far), the edge-to-bulk ratio 1/√g_s(y_far) rising
+geometrically to 12.3 (s = 1 is the paper's metric). On entering a stage the
+positions are scaled in x with the period. Each stage is relaxed with FIRE
+for ``stage_steps``, the last (s = 1) until fmax or ``final_steps``.
+
+Runs are resumable: every ``chunk`` steps the last frame goes to
+``Membrane_setup.traj`` (``info``: step, stage, s) and the progress to
+``Membrane_setup.json``; ``make`` continues from the last frame when they
+match the setup, so a long run can be stopped and started again.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import mesh, plots
+from ..errors import InputError
+from ..io import atomic_path, write_json_atomic
+from ..lattice import LAYER_SHIFT, ROW
+from ..metric import Exponentials
+
+LABEL = "Membrane_setup"
+TERMS = ((0.7, 12.0), (0.3, 36.0))
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Size and schedule of the run. ``scale`` multiplies the decay lengths 12 and 36."""
+
+    nx: int = 600
+    ny: int = 60
+    scale: float = 1.0
+    stages: int = 24
+    stage_steps: int = 1000
+    final_steps: int = 40_000
+    chunk: int = 2000
+    fmax: float = 1e-3
+    noise: float = 0.01
+    seed: int = 0
+
+    def metric(self, s: float = 1.0) -> Exponentials:
+        """√g_s = (1 − s) + s(0.7e^(−y/12ℓ) + 0.3e^(−y/36ℓ)), ℓ = ``scale``."""
+        return Exponentials([(A * s, ell * self.scale) for A, ell in TERMS], offset=1.0 - s)
+
+    @property
+    def y_far(self) -> float:
+        """Material y of the mid-surface's last row."""
+        return (self.ny - 1) * ROW + 0.5 * LAYER_SHIFT
+
+    @property
+    def sqrt_gxx_far(self) -> float:
+        return float(sum(A * math.exp(-self.y_far / (ell * self.scale)) for A, ell in TERMS))
+
+    @property
+    def period(self) -> float:
+        """λ = L √g_xx(y_far): the far side at its rest length."""
+        return self.nx * self.sqrt_gxx_far
+
+    @property
+    def ratio(self) -> float:
+        """√g_xx(0)/√g_xx(y_far): how much longer the edge is than the bulk."""
+        return 1.0 / self.sqrt_gxx_far
+
+    def stage(self, k: int) -> tuple[float, float]:
+        """(s, period) of stage k = 1..stages: edge/bulk ratio ``ratio``^(k/stages)."""
+        if k >= self.stages:
+            return 1.0, self.period
+        r = self.ratio ** (k / self.stages)
+        s = (1.0 - 1.0 / r) / (1.0 - self.sqrt_gxx_far)
+        return s, self.nx / r
+
+
+FULL = Setup()
+#: quick: a sheet a fifth as long and a third as wide, decay lengths scaled with the width
+QUICK = Setup(nx=120, ny=20, scale=1 / 3, stages=6, stage_steps=250, final_steps=1500,
+              chunk=1000)
+
+
+def _write_frame(atoms, path: Path) -> None:
+    from ase.io.trajectory import Trajectory
+
+    with atomic_path(path) as tmp:
+        with Trajectory(str(tmp), "w") as traj:
+            traj.write(atoms)
+
+
+def _read_log(path: Path, offset: int, s: float, every: int) -> list[list[float]]:
+    """(global step, s, energy, fmax) of an ASE optimizer log, every ``every`` steps."""
+    rows = []
+    for line in path.read_text().splitlines():
+        parts = line.split()
+        if len(parts) >= 5 and parts[1].isdigit():
+            step = int(parts[1])
+            if step % every == 0:
+                rows.append([offset + step, s, float(parts[-2]), float(parts[-1])])
+    return rows
+
+
+def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str, Any]]:
+    """Relax (or continue relaxing) the sheet of ``setup`` in ``out``; (atoms, state)."""
+    import aseleaf
+    from aseleaf.calculator import LeafCalculator
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    traj, state_path = out / f"{LABEL}.traj", out / f"{LABEL}.json"
+    state: dict[str, Any] = {"setup": asdict(setup), "stage": 1, "stage_steps": 0,
+                             "steps": 0, "wall_s": 0.0, "done": False, "history": [],
+                             "log": []}
+    if state_path.is_file() and traj.is_file():
+        old = json.loads(state_path.read_text())
+        if old.get("setup") != asdict(setup):
+            raise InputError(f"{str(state_path)!r} holds a run of another setup "
+                             f"({old.get('setup')}); use another --out folder or remove "
+                             f"{state_path.name} and {traj.name}")
+        state = old
+        state["resumed"] = True
+        atoms = aseleaf.load(traj)
+    else:
+        s, period = setup.stage(1)
+        atoms = aseleaf.strip(setup.nx, setup.ny, setup.metric(s), period=period,
+                              origin="edge", noise=setup.noise, seed=setup.seed)
+    log = out / f".{LABEL}.chunk.log"
+    while not state["done"]:
+        k = state["stage"]
+        s, period = setup.stage(k)
+        final = k >= setup.stages
+        if state["stage_steps"] == 0 and atoms.cell[0, 0] != period:  # entering stage k
+            atoms.positions[:, 0] *= period / atoms.cell[0, 0]
+            atoms.cell[0, 0] = period
+        sheet = dict(atoms.calc.parameters["sheet"], period=period)
+        atoms.calc = LeafCalculator(sheet=sheet, metric=setup.metric(s).todict())
+        limit = setup.final_steps if final else setup.stage_steps
+        log.unlink(missing_ok=True)
+        r = aseleaf.relax(atoms, fmax=setup.fmax, steps=max(0, min(setup.chunk, limit
+                          - state["stage_steps"])), optimizer="FIRE", logfile=log,
+                          progress=progress)
+        if log.is_file():
+            state["log"] += _read_log(log, state["steps"], s, every=10)
+            log.unlink()
+        state["steps"] += r.steps
+        state["stage_steps"] += r.steps
+        state["wall_s"] += r.wall_s
+        state["history"].append({"stage": k, "s": s, "period": period, "steps": state["steps"],
+                                 "energy": r.energy, "fmax": r.fmax, "wall_s": r.wall_s})
+        if r.converged or state["stage_steps"] >= limit:
+            if final:
+                state["done"], state["converged"] = True, bool(r.converged)
+            else:
+                state["stage"], state["stage_steps"] = k + 1, 0
+        atoms.info.update(step=state["steps"], stage=k, s=s)
+        _write_frame(atoms, traj)
+        write_json_atomic(state_path, state)
+    return aseleaf.load(traj), state
+
+
+def waves(atoms, rows: tuple[int, ...] | None = None, top: int = 3) -> list[dict[str, Any]]:
+    """Height spectrum of mid-surface rows along material x (waves per period).
+
+    For each row: material y, rms height, the ``top`` strongest Fourier modes and the
+    power-weighted mean mode (larger = shorter waves).
+    """
+    nx, ny, _, _, _ = mesh.grid_shape(atoms)
+    Y_j = mesh.vertices(atoms, material=True)[:, 1].reshape(ny, nx + 1)[:, 0]
+    z_ji = mesh.vertices(atoms)[:, 2].reshape(ny, nx + 1)[:, :nx]
+    out = []
+    for j in rows if rows is not None else range(0, ny, max(1, ny // 10)):
+        z = z_ji[j] - z_ji[j].mean()
+        amp_m = np.abs(np.fft.rfft(z)) * 2 / nx
+        power_m = amp_m[1:] ** 2
+        order = np.argsort(amp_m[1:])[::-1][:top] + 1
+        out.append({"row": int(j), "y": float(Y_j[j]), "rms_height": float(z.std()),
+                    "modes": [int(m) for m in order],
+                    "mean_mode": float((power_m * np.arange(1, len(amp_m))).sum()
+                                       / max(power_m.sum(), 1e-300))})
+    return out
+
+
+def draw(atoms, setup: Setup, out: Path, state: dict[str, Any]) -> list[Path]:
+    """The figure and its convergence plot.
+
+    Above: a lit 3-D view of two periods, coloured by height. Below, left: the
+    material plane coloured by height, y = 0 (the stretched edge) on the left as
+    in the paper's lower panel (axes not to scale: x spans 600 a, y 51 a).
+    Below, right: height along material rows y ≈ 0, w/6, w/3, w/2 (w the width).
+    """
+    fig = plots.new_figure(figsize=(10.0, 10.5))
+    gs = fig.add_gridspec(2, 2, height_ratios=[1.2, 1.0], width_ratios=[1.0, 1.25],
+                          hspace=0.12, wspace=0.3, left=0.08, right=0.95, bottom=0.06, top=0.95)
+    ax3 = fig.add_axes((0.0, 0.5, 0.92, 0.45), projection="3d")
+    cax = fig.add_axes((0.93, 0.58, 0.015, 0.3))
+    plots.render_sheet(atoms, ax3, color_by="height", elev=22, azim=-72, tiles=2,
+                       colorbar=cax, zoom=1.7)
+    ax3.set_title(f"Fig. Membrane_setup: {setup.nx} × {setup.ny} × 2 sheet, "
+                  r"$\sqrt{g_{xx}} = 0.7e^{-y/12} + 0.3e^{-y/36}$, edge "
+                  f"{setup.ratio:.3g}× the bulk" if setup.scale == 1 else
+                  f"Fig. Membrane_setup (quick: {setup.nx} × {setup.ny} × 2, decay lengths × "
+                  f"{setup.scale:.3g}), edge {setup.ratio:.3g}× the bulk", fontsize=10)
+    ax = fig.add_subplot(gs[1, 0])
+    plots.material_plane(atoms, ax, color_by="height", horizontal="y")
+    ax.set_aspect("auto")
+    ax.set_title("material plane, stretched edge y = 0 on the left", fontsize=10)
+    axp = fig.add_subplot(gs[1, 1])
+    nx, ny, _, _, _ = mesh.grid_shape(atoms)
+    X_jv = mesh.vertices(atoms, material=True).reshape(ny, nx + 1, 3)
+    z_jv = mesh.vertices(atoms)[:, 2].reshape(ny, nx + 1)
+    for n, j in enumerate((0, ny // 6, ny // 3, ny // 2)):
+        axp.plot(X_jv[j, :, 0], z_jv[j], lw=0.9, color=f"C{n}",
+                 label=f"y = {X_jv[j, 0, 1]:.3g} a")
+    axp.set_xlabel("material x / a")
+    axp.set_ylabel("height z / a")
+    axp.legend(fontsize=8, loc="upper right", ncols=2)
+    axp.set_title("height along material rows", fontsize=10)
+    files = [plots.save(fig, out / f"{LABEL}.{ext}") for ext in ("png", "pdf")]
+    files.append(_convergence(state, out / f"{LABEL}_convergence.png"))
+    return files
+
+
+def _convergence(state: dict[str, Any], path: Path) -> Path:
+    rows = np.asarray(state.get("log") or [[0, 0, np.nan, np.nan]], dtype=float)
+    fig = plots.new_figure(figsize=(6.5, 5.0))
+    ax_e, ax_f = fig.subplots(2, 1, sharex=True)
+    ax_e.plot(rows[:, 0], rows[:, 2], lw=1)
+    ax_e.set_ylabel(r"energy / $\mathcal{K}a^3$")
+    ax_s = ax_e.twinx()
+    ax_s.plot(rows[:, 0], rows[:, 1], color="0.6", lw=1, ls="--")
+    ax_s.set_ylabel("growth s (dashed)")
+    ax_f.semilogy(rows[:, 0], rows[:, 3], color="C3", lw=1)
+    ax_f.set_ylabel(r"fmax / $\mathcal{K}a^2$")
+    ax_f.set_xlabel("FIRE step")
+    ax_e.set_title("Fig. Membrane_setup: growth of the edge, then relaxation", fontsize=10)
+    return plots.save(fig, path)
+
+
+def make(out: Path, quick: bool = False, setup: Setup | None = None,
+         progress: bool = False) -> dict[str, Any]:
+    """Relax (resuming a run found in ``out``), draw and export Fig. `Membrane_setup`."""
+    out = Path(out)
+    setup = setup or (QUICK if quick else FULL)
+    atoms, state = run(out, setup, progress=progress)
+    files = draw(atoms, setup, out, state)
+    files.append(mesh.export(atoms, out / f"{LABEL}.glb", color_by="energy"))
+    files += [out / f"{LABEL}.traj", out / f"{LABEL}.json"]
+    forces = atoms.get_forces()
+    steps = state["steps"]
+    return {
+        "figure": LABEL, "nx": setup.nx, "ny": setup.ny, "n_atoms": len(atoms),
+        "period": setup.period, "sqrt_gxx_edge": 1.0, "sqrt_gxx_far": setup.sqrt_gxx_far,
+        "edge_to_bulk": setup.ratio, "optimizer": "FIRE", "stages": setup.stages,
+        "steps": steps, "energy": float(atoms.get_potential_energy()),
+        "fmax": float(np.sqrt((forces**2).sum(axis=1)).max()),
+        "converged": bool(state.get("converged", False)), "wall_s": state["wall_s"],
+        "wall_s_per_1000_steps": 1000 * state["wall_s"] / max(steps, 1),
+        "resumed": bool(state.get("resumed", False)),
+        "waves": waves(atoms),
+        "files": [str(f) for f in files],
+    }

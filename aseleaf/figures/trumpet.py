@@ -1,0 +1,190 @@
+"""Fig. `trumpet`: cylinders at (a) and far above (b) the Gauss–Bonnet bound, Eq. `G-B6`.
+
+(a) √g_xx = 1/(1 + 2πy/300), R∞ = 300/2π (nx = 300): bound 1, the rim
+splays out into a plane and does not ripple. (b) √g_xx = 1/(1 + y/2), same
+R∞: bound 23.9, the rim ripples. Each panel starts on the cylinder of
+radius R∞ with seeded noise and relaxes through :func:`aseleaf.flower.buckle`
+(FIRE, then LBFGS). ``quick`` keeps both metrics' character on nx = 96
+(R∞ = 15.3): (a) k = 2π/96, bound 1; (b) k = 1/2, bound 7.6.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: sizes and stopping rules (measured: see examples/trumpet.py). Each panel relaxes through
+#: its stages (optimizer, fmax, steps); the panel's state is the end of the second stage
+#: (fmax 1e-3 reached by FIRE, or finished by LBFGS), the third is the "deep" relaxation.
+FULL = {"nx": 300, "ny": {"a": 40, "b": 20}, "k_b": 0.5, "every": 400,
+        "stages": {"a": (("FIRE", 1e-3, 3000), ("LBFGS", 1e-3, 20_000), ("LBFGS", 1e-4, 10_000)),
+                   "b": (("FIRE", 1e-3, 40_000), ("LBFGS", 1e-3, 20_000),
+                         ("LBFGS", 1e-4, 10_000))}}
+QUICK = {"nx": 96, "ny": {"a": 12, "b": 10}, "k_b": 0.25, "every": 100,
+         "stages": {"a": (("FIRE", 1e-3, 1000), ("LBFGS", 1e-3, 3000), ("LBFGS", 1e-4, 1000)),
+                    "b": (("FIRE", 1e-3, 3000), ("LBFGS", 1e-3, 1000), ("LBFGS", 1e-4, 500))}}
+SEED = 0
+NOISE = 1e-2
+PANEL_STAGE = 1  # the stage whose end is the panel's picture and trumpet_<name>.traj
+
+
+def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str, Any],
+              layers: int = 2) -> tuple[Any, dict[str, Any]]:
+    """Build, relax and measure one panel; writes trumpet_<name>.traj and trumpet_<name>_deep.traj.
+
+    Returns the Atoms at the panel's state (the end of stage :data:`PANEL_STAGE`)
+    and a summary; the deep stage's numbers are under ``"deep"``.
+    """
+    import tempfile
+
+    from ase.io import read
+    from ase.io.trajectory import Trajectory
+
+    import aseleaf
+    from aseleaf import flower
+    from aseleaf.metric import Inverse
+
+    atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=SEED)
+    stages = sizes["stages"][name]
+    panel_traj = out / f"trumpet_{name}.traj"
+    with tempfile.TemporaryDirectory(prefix="trumpet-") as tmp:
+        trajs = [Path(tmp) / f"stage{i}.traj" for i in range(PANEL_STAGE + 1)]
+        trajs += [out / f"trumpet_{name}_deep.traj"] if len(stages) == PANEL_STAGE + 2 else [
+            out / f"trumpet_{name}_stage{i}.traj" for i in range(PANEL_STAGE + 1, len(stages))]
+        run = flower.buckle(atoms, stages=stages, trajectories=trajs, every=sizes["every"])
+        with Trajectory(str(panel_traj), "w") as fh:
+            for i, path in enumerate(trajs[:PANEL_STAGE + 1]):
+                for frame in read(path, ":")[(1 if i else 0):]:
+                    fh.write(frame)
+    deep = atoms
+    panel = aseleaf.load(panel_traj)
+    d = flower.diagnose(panel)
+    st = run.stages[PANEL_STAGE]
+    summary = {
+        "trajectories": [str(panel_traj)] + [str(t) for t in trajs[PANEL_STAGE + 1:]],
+        "nx": nx, "ny": ny, "layers": layers, "n_atoms": len(atoms), "k": k,
+        "R_inf": d["R_inf"], "bound": d["bound"], "bound_mid": d["bound_mid"],
+        "ripples": d["ripples"], "dominant_mode": d["dominant_mode"],
+        "amplitude": d["amplitude"], "onset_step": run.onset_step,
+        "onset_ripples": run.onset_ripples, "energy": st["energy"],
+        "steps": sum(s["steps"] for s in run.stages[:PANEL_STAGE + 1]), "fmax": st["fmax"],
+        "converged": st["converged"],
+        "stages": [{key: s[key] for key in ("optimizer", "steps", "energy", "fmax", "converged",
+                                            "wall_s", "ripples", "dominant_mode", "amplitude",
+                                            "rim_radius")} for s in run.stages],
+        "wall_s": run.wall_s, "rim_planarity": d["rim_planarity"],
+        "gauss_bonnet": d["gauss_bonnet"],
+        "deep": {"ripples": flower.ripples(deep), "energy": run.stages[-1]["energy"],
+                 "fmax": run.stages[-1]["fmax"], "converged": run.stages[-1]["converged"],
+                 "steps": run.steps, "rim_planarity": flower.rim_planarity(deep),
+                 "gauss_bonnet": flower.gauss_bonnet(deep).todict()},
+        "history": run.history,
+    }
+    return panel, summary
+
+
+def draw(atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
+    """A shaded 3-D view of the mid-surface coloured by height, and the rim against angle."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from aseleaf import flower
+
+    grid_ji3, _ = flower.mid_surface(atoms)
+    ny, nx, _ = grid_ji3.shape
+    rim = flower.rim_curve(grid_ji3)
+    e3 = rim.axis_3
+    e1 = rim.points_r3[0] - rim.center_3
+    e1 = e1 - (e1 @ e3) * e3
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(e3, e1)
+    v_v3 = (grid_ji3.reshape(-1, 3) - rim.center_3) @ np.column_stack([e1, e2, e3])
+    faces_t3 = flower.mesh_faces(nx, ny)
+    tri_t33 = v_v3[faces_t3]
+    n_t3 = np.cross(tri_t33[:, 1] - tri_t33[:, 0], tri_t33[:, 2] - tri_t33[:, 0])
+    n_t3 /= np.linalg.norm(n_t3, axis=1, keepdims=True)
+    light = np.array([-0.4, -0.5, 0.77])
+    shade_t = 0.35 + 0.65 * np.abs(n_t3 @ (light / np.linalg.norm(light)))
+    h_t = tri_t33[:, :, 2].mean(axis=1)
+    norm = plt.Normalize(np.percentile(h_t, 1), np.percentile(h_t, 99))
+    rgba_t4 = plt.get_cmap("viridis")(norm(h_t))
+    rgba_t4[:, :3] *= shade_t[:, None]
+
+    fig = plt.figure(figsize=(10, 4.8))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    coll = Poly3DCollection(tri_t33, facecolors=rgba_t4, edgecolors="none", linewidths=0,
+                            antialiased=False, rasterized=True)
+    ax.add_collection3d(coll)
+    lo, hi = v_v3.min(axis=0), v_v3.max(axis=0)
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]))
+    ax.set_box_aspect(np.maximum(hi - lo, 1e-3))
+    ax.view_init(elev=28, azim=-60)
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=10)
+    sm = plt.cm.ScalarMappable(norm=norm, cmap="viridis")
+    fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.02, label="height along the axis / a")
+
+    ax2 = fig.add_subplot(2, 2, 2)
+    ax2.plot(rim.phi_r, rim.height_r, lw=0.9)
+    mid = 0.5 * (rim.height_r.max() + rim.height_r.min())
+    half = max(0.5 * np.ptp(rim.height_r) * 1.1, 1.0)  # a planar rim looks planar
+    ax2.set_ylim(mid - half, mid + half)
+    ax2.set_ylabel("rim height / a")
+    ax2.set_title(f"{summary['ripples']} ripples (dominant mode {summary['dominant_mode']}); "
+                  f"bound {summary['bound']:.3g}", fontsize=9)
+    ax3 = fig.add_subplot(2, 2, 4, sharex=ax2)
+    ax3.plot(rim.phi_r, rim.radius_r, lw=0.9, color="C1")
+    ax3.axhline(summary["R_inf"], color="0.6", lw=0.8, ls="--", label="R∞")
+    ax3.set_ylabel("rim radius / a")
+    ax3.set_xlabel("angle about the axis φ")
+    ax3.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+    fig.savefig(paths[0], dpi=130)
+    fig.savefig(paths[1], dpi=130)
+    plt.close(fig)
+    return paths
+
+
+def _mesh(atoms, path: Path) -> Path | None:
+    """A GLB mesh through aseleaf.mesh when that module exists."""
+    try:
+        from aseleaf import mesh
+    except ImportError:
+        return None
+    mesh.surface(atoms).export(path)
+    return path
+
+
+def make(out: Path, quick: bool = False) -> dict[str, Any]:
+    """Both panels of Fig. `trumpet` into ``out``: trajectories, pictures, meshes, summary.json."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sizes = QUICK if quick else FULL
+    nx = sizes["nx"]
+    ks = {"a": 2 * math.pi / nx, "b": sizes["k_b"]}
+    titles = {"a": f"(a) √g_xx = 1/(1 + 2πy/{nx})",
+              "b": "(b) √g_xx = 1/(1 + y/2)" if sizes["k_b"] == 0.5 else
+              f"(b) √g_xx = 1/(1 + {sizes['k_b']:g} y)"}
+    summary: dict[str, Any] = {"quick": quick, "files": []}
+    for name in ("a", "b"):
+        atoms, s = run_panel(name, nx, sizes["ny"][name], ks[name], out, sizes)
+        files = [Path(t) for t in s["trajectories"]]
+        files += draw(atoms, s, out / f"trumpet_{name}",
+                      f"{titles[name]}, R∞ = {s['R_inf']:.3g}, {nx}×{s['ny']}×2")
+        glb = _mesh(atoms, out / f"trumpet_{name}.glb")
+        if glb is not None:
+            files.append(glb)
+        summary[name] = s
+        summary["files"] += [str(f) for f in files]
+    path = out / "summary.json"
+    summary["files"].append(str(path))
+    path.write_text(json.dumps(summary, indent=1, default=float))
+    return summary

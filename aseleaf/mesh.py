@@ -1,0 +1,282 @@
+"""Triangle meshes of a sheet: its mid-surface, or both faces closed into a solid.
+
+The mesh is triangulated from the lattice's own triangles (Sec. III): in
+layer 0 the atoms of rows j and j+1 (row j offset by 0.5·(j mod 2) a in x)
+form two triangles per column, counter-clockwise in material (x, y), so every
+face normal points along material +z, from layer 0 towards the top layer.
+
+Mid-surface. The layers of an hcp stack have the same index structure
+(atom (i, j) of layer k sits at material (x_i + 0.5(j mod 2), y_j + (k mod 2)/√3,
+z_k)), so a vertex is the mean of the atoms (i, j) of every layer: for two
+layers the midpoint of the bond joining atom (i, j) of layer 0 to atom (i, j)
+of layer 1. Its material point is (x_ij, y_j + a/(2√3), 0), on the material
+mid-plane z = 0 at every vertex, edges included (no extrapolation needed),
+and the mesh has the layer's own triangles. Per-vertex values (energies,
+heights, any per-atom array) are averaged over the layers the same way.
+
+Periodic x. A strip that is x-periodic (period λ = cell[0,0]) is unrolled
+over one whole period: column 0 is repeated as an extra column nx, shifted
+by cell[0] (positions are never wrapped: bonds across the boundary carry
+their shift, see :mod:`aseleaf.lattice`), so the seam triangles are there,
+unstretched, and copies translated by cell[0] tile without gaps. A cylinder
+closes its seam instead: column nx − 1 is joined to column 0.
+
+Counts (``nx``, ``ny`` of the sheet; p = 1 for an x-periodic strip, else 0;
+c = 1 for a cylinder): the mid-surface has ny·(nx + p) vertices and
+2(ny − 1)(nx − 1 + p + c) faces. ``closed=True`` doubles both (layer 0 and the
+top layer) and adds two wall faces per boundary edge, 2(nx − 1 + p) + 2(ny − 1)
+edges for a strip and 2·nx for a cylinder; the solid is watertight with
+outward normals (positive volume).
+
+trimesh is imported only by :func:`surface` and :func:`export`; the array
+core (:func:`faces`, :func:`vertices`) needs numpy alone.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from ase import Atoms
+
+from .errors import InputError
+
+if TYPE_CHECKING:
+    import trimesh
+
+__all__ = ["FORMATS", "grid_shape", "faces", "boundary_edges", "vertices", "vertex_values",
+           "atom_values", "colors", "color_range", "surface", "export"]
+
+#: file suffix -> trimesh file type
+FORMATS = {".glb": "glb", ".ply": "ply", ".stl": "stl", ".obj": "obj"}
+COLOR_BY = ("energy", "height")
+
+
+def _sheet(atoms: Atoms) -> dict[str, Any]:
+    calc = getattr(atoms, "calc", None)
+    sheet = getattr(calc, "parameters", {}).get("sheet") if calc is not None else None
+    if not sheet:
+        raise InputError("a mesh needs an aseleaf sheet (Atoms from aseleaf.strip, cylinder "
+                         "or load, whose calculator carries the sheet's nx, ny and layers)")
+    return dict(sheet)
+
+
+def grid_shape(atoms: Atoms) -> tuple[int, int, int, bool, bool]:
+    """(nx, ny, layers, unrolled, closed_seam) of an aseleaf sheet.
+
+    ``unrolled``: an x-periodic strip, meshed with the extra column nx;
+    ``closed_seam``: a cylinder, column nx − 1 joined to column 0.
+    """
+    sheet = _sheet(atoms)
+    nx, ny, layers = int(sheet["nx"]), int(sheet["ny"]), int(sheet.get("layers", 2))
+    if len(atoms) != nx * ny * layers:
+        raise InputError(f"the sheet has nx·ny·layers = {nx}·{ny}·{layers} = {nx * ny * layers} "
+                         f"atoms but the Atoms object has {len(atoms)}")
+    cylinder = sheet.get("geometry", "strip") == "cylinder"
+    unrolled = not cylinder and bool(atoms.pbc[0])
+    return nx, ny, layers, unrolled, cylinder
+
+
+def faces(nx: int, ny: int, unrolled: bool = False, closed_seam: bool = False) -> np.ndarray:
+    """Faces (F, 3) of the lattice triangles on the vertex grid, vertex = j·ncol + i.
+
+    ncol = nx + 1 when ``unrolled`` (column nx is column 0 one period on), else
+    nx. Every face is counter-clockwise in material (x, y).
+    """
+    ncol = nx + 1 if unrolled else nx
+    ni = nx if (unrolled or closed_seam) else nx - 1
+    i = np.arange(ni)
+    ip = (i + 1) % ncol if closed_seam else i + 1
+    out = []
+    for j in range(ny - 1):
+        lo, hi = j * ncol, (j + 1) * ncol
+        if j % 2 == 0:   # row j+1 sits half a spacing to the right
+            up = np.column_stack([lo + i, lo + ip, hi + i])
+            down = np.column_stack([lo + ip, hi + ip, hi + i])
+        else:            # row j sits half a spacing to the right
+            up = np.column_stack([lo + i, lo + ip, hi + ip])
+            down = np.column_stack([lo + i, hi + ip, hi + i])
+        out.append(np.stack([up, down], axis=1).reshape(-1, 3))
+    return np.concatenate(out).astype(np.int64) if out else np.empty((0, 3), np.int64)
+
+
+def boundary_edges(faces_f3: np.ndarray) -> np.ndarray:
+    """Directed edges (E, 2) used by exactly one face, in that face's orientation."""
+    e_e2 = faces_f3[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    key_e2 = np.sort(e_e2, axis=1)
+    _, inverse, counts = np.unique(key_e2, axis=0, return_inverse=True, return_counts=True)
+    return e_e2[counts[inverse.ravel()] == 1]
+
+
+def _grid(atoms: Atoms, per_atom_i: np.ndarray) -> np.ndarray:
+    """Per-atom data (N, ...) reshaped to (layers, ny, nx, ...), ordered layer, row, column."""
+    nx, ny, layers, _, _ = grid_shape(atoms)
+    return np.asarray(per_atom_i).reshape((layers, ny, nx) + np.shape(per_atom_i)[1:])
+
+
+def vertices(atoms: Atoms, layer: int | None = None, material: bool = False) -> np.ndarray:
+    """Vertex positions (V, 3): the layers' mean (mid-surface) or one ``layer``'s atoms.
+
+    ``material=True`` gives the material (flat, unstretched) coordinates of the
+    same vertices instead, from ``atoms.get_array("material")``.
+    """
+    nx, ny, layers, unrolled, _ = grid_shape(atoms)
+    if material:
+        per_atom_i3, shift_3 = atoms.get_array("material"), np.array([nx * _sheet(atoms).get(
+            "a", 1.0), 0.0, 0.0])
+    else:
+        per_atom_i3, shift_3 = atoms.positions, np.asarray(atoms.cell[0])
+    pos_kji3 = _grid(atoms, per_atom_i3)
+    if layer is None:
+        pos_ji3 = pos_kji3.mean(axis=0)
+    else:
+        if not (isinstance(layer, int | np.integer) and -layers <= layer < layers):
+            raise InputError(f"layer must be an integer in 0..{layers - 1}, got {layer!r}")
+        pos_ji3 = pos_kji3[layer]
+    if unrolled:  # column nx: column 0 one period on
+        pos_ji3 = np.concatenate([pos_ji3, pos_ji3[:, :1] + shift_3], axis=1)
+    return pos_ji3.reshape(-1, 3)
+
+
+def atom_values(atoms: Atoms, color_by: str | np.ndarray = "energy") -> np.ndarray:
+    """Per-atom scalars (N,): ``"energy"`` (atoms.get_potential_energies(), 𝒦a³ per atom),
+    ``"height"`` (z, or the radius for a cylinder), the name of a per-atom array of
+    ``atoms``, or an array of length N."""
+    n = len(atoms)
+    if isinstance(color_by, str):
+        if color_by == "energy":
+            return np.asarray(atoms.get_potential_energies(), dtype=float)
+        if color_by == "height":
+            if _sheet(atoms).get("geometry") == "cylinder":
+                return np.hypot(atoms.positions[:, 0], atoms.positions[:, 1])
+            return atoms.positions[:, 2].copy()
+        if color_by in atoms.arrays and atoms.arrays[color_by].shape == (n,):
+            return np.asarray(atoms.arrays[color_by], dtype=float)
+        scalars = sorted(k for k, v in atoms.arrays.items() if v.shape == (n,))
+        raise InputError(f"color_by={color_by!r} is not known; use one of "
+                         f"{', '.join(COLOR_BY + tuple(scalars))} or an array of {n} values")
+    value_i = np.asarray(color_by, dtype=float)
+    if value_i.shape != (n,):
+        raise InputError(f"color_by array has shape {value_i.shape}; need one value per atom, "
+                         f"shape ({n},)")
+    return value_i
+
+
+def vertex_values(atoms: Atoms, value_i: np.ndarray, layer: int | None = None) -> np.ndarray:
+    """Per-atom scalars (N,) as per-vertex scalars (V,), matching :func:`vertices`."""
+    _, _, _, unrolled, _ = grid_shape(atoms)
+    v_kji = _grid(atoms, np.asarray(value_i, dtype=float))
+    v_ji = v_kji.mean(axis=0) if layer is None else v_kji[layer]
+    if unrolled:
+        v_ji = np.concatenate([v_ji, v_ji[:, :1]], axis=1)
+    return v_ji.ravel()
+
+
+def colors(value_v: np.ndarray, vmin: float | None = None, vmax: float | None = None,
+           cmap: str = "viridis") -> np.ndarray:
+    """RGBA uint8 (V, 4) of ``value_v`` through matplotlib colormap ``cmap`` on [vmin, vmax]
+    (default: the data's range)."""
+    import matplotlib
+
+    try:
+        cm = matplotlib.colormaps[cmap]
+    except KeyError:
+        raise InputError(f"unknown colormap {cmap!r}; use a matplotlib colormap name such as "
+                         "viridis, magma, coolwarm") from None
+    lo, hi = color_range(value_v, vmin, vmax)
+    t_v = np.clip((np.asarray(value_v, dtype=float) - lo) / (hi - lo), 0.0, 1.0)
+    return np.round(cm(t_v) * 255).astype(np.uint8)
+
+
+def color_range(value_v: np.ndarray, vmin: float | None = None,
+                vmax: float | None = None) -> tuple[float, float]:
+    """(vmin, vmax), each defaulting to the data's min or max; a width of zero is widened."""
+    value_v = np.asarray(value_v, dtype=float)
+    finite = value_v[np.isfinite(value_v)]
+    try:
+        lo = float(vmin) if vmin is not None else (float(finite.min()) if finite.size else 0.0)
+        hi = float(vmax) if vmax is not None else (float(finite.max()) if finite.size else 1.0)
+    except (TypeError, ValueError):
+        lo = hi = math.nan
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
+        raise InputError(f"colour range vmin={vmin!r}, vmax={vmax!r} must be numbers with "
+                         "vmin ≤ vmax")
+    if hi == lo:
+        lo, hi = lo - 0.5 * max(abs(lo), 1e-12), hi + 0.5 * max(abs(hi), 1e-12)
+    return lo, hi
+
+
+def _arrays(atoms: Atoms, closed: bool) -> tuple[np.ndarray, np.ndarray, list[int | None]]:
+    """(vertices_v3, faces_f3, layer of each vertex block) of the open or closed mesh."""
+    nx, ny, layers, unrolled, cylinder = grid_shape(atoms)
+    faces_f3 = faces(nx, ny, unrolled, cylinder)
+    if not closed:
+        return vertices(atoms), faces_f3, [None]
+    bottom_v3, top_v3 = vertices(atoms, 0), vertices(atoms, layers - 1)
+    nv = len(bottom_v3)
+    edge_e2 = boundary_edges(faces_f3)
+    a, b = edge_e2[:, 0], edge_e2[:, 1]
+    # the top face keeps the lattice's orientation (+z); the bottom face is reversed, and
+    # each boundary edge a→b of the top face gets the wall (b_t, a_t, a_b), (b_t, a_b, b_b)
+    wall_f3 = np.concatenate([np.column_stack([nv + b, nv + a, a]),
+                              np.column_stack([nv + b, a, b])])
+    all_f3 = np.concatenate([faces_f3[:, ::-1], faces_f3 + nv, wall_f3])
+    return np.concatenate([bottom_v3, top_v3]), all_f3, [0, layers - 1]
+
+
+def surface(atoms: Atoms, closed: bool = False, color_by: str | np.ndarray | None = "energy",
+            vmin: float | None = None, vmax: float | None = None,
+            cmap: str = "viridis") -> trimesh.Trimesh:
+    """The sheet as a :class:`trimesh.Trimesh` (see the module docstring for the layout).
+
+    ``closed=False``: the mid-surface, normals along material +z. ``closed=True``:
+    layer 0 and the top layer joined by walls at every edge into one watertight
+    solid with outward normals. ``color_by`` sets per-vertex colours
+    (:func:`atom_values`: "energy", "height", an atoms array name or a per-atom
+    array; None for none) through ``cmap`` on [vmin, vmax]; the values are kept in
+    ``mesh.vertex_attributes["value"]`` and the range in ``mesh.metadata``.
+    """
+    import trimesh
+
+    verts_v3, faces_f3, blocks = _arrays(atoms, closed)
+    mesh = trimesh.Trimesh(verts_v3, faces_f3, process=False, validate=False)
+    mesh.metadata.update(_sheet(atoms))
+    if closed and mesh.volume < 0:  # a mirrored (left-handed) embedding: keep normals outward
+        mesh.invert()
+    if color_by is not None:
+        value_i = atom_values(atoms, color_by)
+        value_v = np.concatenate([vertex_values(atoms, value_i, k) for k in blocks])
+        lo, hi = color_range(value_v, vmin, vmax)
+        mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=colors(value_v, lo, hi,
+                                                                             cmap))
+        mesh.vertex_attributes["value"] = value_v
+        mesh.metadata.update(color_by=color_by if isinstance(color_by, str) else "array",
+                             vmin=lo, vmax=hi, cmap=cmap)
+    return mesh
+
+
+def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = False,
+           color_by: str | np.ndarray | None = "energy", vmin: float | None = None,
+           vmax: float | None = None, cmap: str = "viridis", index: int = -1) -> Path:
+    """Write the mesh of a trajectory frame (``index``, default the last) or of Atoms.
+
+    The format follows the suffix of ``out_path``: .glb, .ply, .stl or .obj
+    (STL carries no colours). The file is written to a temporary file beside
+    it and renamed into place. Returns the path written.
+    """
+    from .io import atomic_path, load
+
+    out_path = Path(out_path)
+    suffix = out_path.suffix.lower()
+    if suffix not in FORMATS:
+        raise InputError(f"cannot write a mesh to {str(out_path)!r}: unknown suffix "
+                         f"{out_path.suffix or '(none)'!r}; valid suffixes are "
+                         f"{', '.join(FORMATS)}")
+    atoms = source if isinstance(source, Atoms) else load(source, index)
+    mesh = surface(atoms, closed=closed, color_by=color_by, vmin=vmin, vmax=vmax, cmap=cmap)
+    with atomic_path(out_path) as tmp:
+        data = mesh.export(file_type=FORMATS[suffix])
+        tmp.write_bytes(data if isinstance(data, bytes) else data.encode())
+    return out_path

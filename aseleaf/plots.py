@@ -1,0 +1,259 @@
+"""Pictures of sheets with matplotlib's Agg backend (no display): PNG and PDF.
+
+* :func:`render_sheet` — a lit 3-D view of the mid-surface (Fig. `Membrane_setup`, upper);
+* :func:`material_plane` — the sheet in its material coordinates, coloured by height
+  or energy (Fig. `Membrane_setup`, lower panel);
+* :func:`convergence` — energy and fmax against optimizer step of a trajectory.
+
+Surfaces come from :mod:`aseleaf.mesh` (the lattice's own triangles), so what is
+drawn is what :func:`aseleaf.mesh.export` writes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from ase import Atoms
+
+from . import mesh
+from .errors import InputError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = ["FORMATS", "render_sheet", "material_plane", "convergence", "save", "new_figure"]
+
+FORMATS = (".png", ".pdf")
+LABELS = {"height": "height z / a", "energy": r"energy per atom / $\mathcal{K}a^3$"}
+CMAPS = {"height": "viridis", "energy": "magma"}
+
+
+def new_figure(**kwargs) -> Figure:
+    """A figure not registered with pyplot (so nothing needs a display or closing)."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kwargs)
+
+
+def check_suffix(path: str | Path) -> Path:
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise InputError(f"cannot save a picture as {str(path)!r}: unknown suffix "
+                         f"{path.suffix or '(none)'!r}; valid suffixes are {', '.join(FORMATS)}")
+    return path
+
+
+def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
+    """Save ``fig`` to ``path`` (.png or .pdf) through a temporary file and a rename."""
+    from .io import atomic_path
+
+    path = check_suffix(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix[1:].lower(), dpi=dpi, bbox_inches="tight")
+    return path
+
+
+def _values(atoms: Atoms, color_by) -> tuple[np.ndarray, str]:
+    value_i = mesh.atom_values(atoms, color_by)
+    label = LABELS.get(color_by, color_by) if isinstance(color_by, str) else "value"
+    return value_i, label
+
+
+def _view_vector(elev: float, azim: float) -> np.ndarray:
+    """Unit vector from the scene towards the eye of a matplotlib 3-D view."""
+    e, a = np.radians(elev), np.radians(azim)
+    return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+
+
+def shade(rgba_f4: np.ndarray, normal_f3: np.ndarray, light_3: np.ndarray, eye_3: np.ndarray,
+          ambient: float = 0.4) -> np.ndarray:
+    """Two-sided Lambert shading plus a little specular light of face colours."""
+    n_f3 = normal_f3 * np.where(normal_f3 @ eye_3 < 0, -1.0, 1.0)[:, None]
+    diffuse_f = np.clip(n_f3 @ light_3, 0.0, 1.0)
+    half_3 = light_3 + eye_3
+    half_3 = half_3 / np.linalg.norm(half_3)
+    spec_f = 0.25 * np.clip(n_f3 @ half_3, 0.0, 1.0) ** 30
+    out = rgba_f4.copy()
+    out[:, :3] = np.clip(rgba_f4[:, :3] * (ambient + (1 - ambient) * diffuse_f[:, None])
+                         + spec_f[:, None], 0.0, 1.0)
+    return out
+
+
+def render_sheet(atoms: Atoms, path_or_ax: str | Path | Axes,
+                 color_by: str | np.ndarray = "height", elev: float = 35.0, azim: float = -60.0,
+                 vmin: float | None = None, vmax: float | None = None, cmap: str | None = None,
+                 light: tuple[float, float] = (-45.0, 60.0), colorbar: bool | Axes = True,
+                 title: str | None = None, axes: bool = False, tiles: int = 1,
+                 zoom: float = 1.0, figsize=(8.0, 6.0), dpi: int = 150) -> Path | Axes:
+    """A shaded 3-D view of the mid-surface, equal aspect, coloured by ``color_by``.
+
+    ``color_by``: "height" (z; the radius for a cylinder), "energy" (per atom), an
+    atoms array name or a per-atom array, on [vmin, vmax] through ``cmap``.
+    ``light`` = (azimuth, elevation) in degrees of the light, relative to the
+    view, so ripples are lit the same way from any (elev, azim). ``tiles`` > 1
+    draws that many periods of an x-periodic strip side by side. With a path
+    (.png or .pdf) a figure is made and saved and the path returned; with a
+    3-D Axes the sheet is drawn into it and the Axes returned. ``zoom`` scales the
+    box in its Axes (matplotlib's default leaves a wide margin). ``colorbar`` may
+    be an Axes to draw the colour bar into.
+    """
+    import matplotlib
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    value_i, label = _values(atoms, color_by)
+    verts_v3 = mesh.vertices(atoms)
+    nx, ny, _, unrolled, cyl = mesh.grid_shape(atoms)
+    faces_f3 = mesh.faces(nx, ny, unrolled, cyl)
+    value_f = mesh.vertex_values(atoms, value_i)[faces_f3].mean(axis=1)
+    if isinstance(tiles, bool) or not isinstance(tiles, int | np.integer) or tiles < 1:
+        raise InputError(f"tiles must be a positive integer, got {tiles!r}")
+    if tiles > 1:
+        if not unrolled:
+            raise InputError(f"tiles={tiles} repeats the period of an x-periodic strip; this "
+                             "sheet has none")
+        nv = len(verts_v3)
+        verts_v3 = np.concatenate([verts_v3 + k * np.asarray(atoms.cell[0])
+                                   for k in range(tiles)])
+        faces_f3 = np.concatenate([faces_f3 + k * nv for k in range(tiles)])
+        value_f = np.tile(value_f, tiles)
+    lo, hi = mesh.color_range(value_f, vmin, vmax)
+    cmap = cmap or CMAPS.get(color_by if isinstance(color_by, str) else "", "viridis")
+    cm = matplotlib.colormaps[cmap]
+    rgba_f4 = cm(np.clip((value_f - lo) / (hi - lo), 0, 1))
+
+    tri_f33 = verts_v3[faces_f3]
+    normal_f3 = np.cross(tri_f33[:, 1] - tri_f33[:, 0], tri_f33[:, 2] - tri_f33[:, 0])
+    normal_f3 /= np.maximum(np.linalg.norm(normal_f3, axis=1), 1e-300)[:, None]
+    eye_3 = _view_vector(elev, azim)
+    light_3 = _view_vector(light[1], azim + light[0])
+    rgba_f4 = shade(rgba_f4, normal_f3, light_3, eye_3)
+
+    if isinstance(path_or_ax, str | Path):
+        path = check_suffix(path_or_ax)
+        fig = new_figure(figsize=figsize)
+        ax = fig.add_subplot(projection="3d")
+    else:
+        path, ax = None, path_or_ax
+        if not hasattr(ax, "get_zlim"):
+            raise InputError("render_sheet draws into a 3-D Axes (projection='3d') or a "
+                             ".png/.pdf path")
+        fig = ax.figure
+    poly = Poly3DCollection(tri_f33, facecolors=rgba_f4, edgecolors="none", linewidths=0,
+                            antialiased=False, rasterized=True)  # PDFs: one image, not 10⁵ paths
+    poly.set_clip_on(False)  # a zoomed, wide sheet may run past the square 3-D viewport
+    ax.add_collection3d(poly)
+    lo3, hi3 = verts_v3.min(axis=0), verts_v3.max(axis=0)
+    span3 = np.maximum(hi3 - lo3, 1e-3 * max(float(np.max(hi3 - lo3)), 1e-12))
+    mid3 = 0.5 * (lo3 + hi3)
+    ax.set_xlim(mid3[0] - span3[0] / 2, mid3[0] + span3[0] / 2)
+    ax.set_ylim(mid3[1] - span3[1] / 2, mid3[1] + span3[1] / 2)
+    ax.set_zlim(mid3[2] - span3[2] / 2, mid3[2] + span3[2] / 2)
+    ax.set_box_aspect(span3, zoom=zoom)
+    ax.view_init(elev=elev, azim=azim)
+    if axes:
+        ax.set_xlabel("x / a")
+        ax.set_ylabel("y / a")
+        ax.set_zlabel("z / a")
+    else:
+        ax.set_axis_off()
+    if title:
+        ax.set_title(title)
+    if colorbar is not False and colorbar is not None:
+        sm = matplotlib.cm.ScalarMappable(norm=matplotlib.colors.Normalize(lo, hi), cmap=cm)
+        if colorbar is True:
+            fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.02, label=label)
+        else:
+            fig.colorbar(sm, cax=colorbar, label=label)
+    if path is not None:
+        return save(fig, path, dpi=dpi)
+    return ax
+
+
+def material_plane(atoms: Atoms, ax: Axes, color_by: str | np.ndarray = "height",
+                   vmin: float | None = None, vmax: float | None = None,
+                   cmap: str | None = None, horizontal: str = "x", colorbar: bool = True):
+    """The sheet in material coordinates (x, y), coloured per vertex by ``color_by``.
+
+    The lower panel of Fig. `Membrane_setup`. ``horizontal`` says which material
+    axis runs across the panel ("x" or "y"; the paper puts y = 0 on the left).
+    Returns the matplotlib TriMesh/collection drawn.
+    """
+    from matplotlib.tri import Triangulation
+
+    if horizontal not in ("x", "y"):
+        raise InputError(f"horizontal must be 'x' or 'y', got {horizontal!r}")
+    value_i, label = _values(atoms, color_by)
+    X_v3 = mesh.vertices(atoms, material=True)
+    nx, ny, _, unrolled, cyl = mesh.grid_shape(atoms)
+    faces_f3 = mesh.faces(nx, ny, unrolled, cyl)
+    if cyl:  # the seam triangles would span the whole plane: leave them out here
+        X_3 = X_v3[faces_f3, 0]
+        faces_f3 = faces_f3[np.ptp(X_3, axis=1) < 0.5 * nx]
+    value_v = mesh.vertex_values(atoms, value_i)
+    lo, hi = mesh.color_range(value_v, vmin, vmax)
+    h, v = (X_v3[:, 0], X_v3[:, 1]) if horizontal == "x" else (X_v3[:, 1], X_v3[:, 0])
+    tri = Triangulation(h, v, faces_f3 if horizontal == "x" else faces_f3[:, ::-1])
+    cmap = cmap or CMAPS.get(color_by if isinstance(color_by, str) else "", "viridis")
+    art = ax.tripcolor(tri, value_v, shading="gouraud", cmap=cmap, vmin=lo, vmax=hi,
+                       rasterized=True)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"material {horizontal} / a")
+    ax.set_ylabel(f"material {'y' if horizontal == 'x' else 'x'} / a")
+    if colorbar:
+        ax.figure.colorbar(art, ax=ax, label=label, shrink=0.9, pad=0.02)
+    return art
+
+
+def read_convergence(traj_path: str | Path, interval: int | None = None
+                     ) -> dict[str, Any]:
+    """(step, energy, fmax) of every frame of a trajectory whose frames carry energy and forces.
+
+    The step is ``atoms.info["step"]`` when the frames carry it, else frame index ×
+    ``interval`` when given, else the frame index.
+    """
+    from ase.io import read
+
+    from .io import read_frames
+
+    read_frames(traj_path, -1)  # a missing or unreadable file: a clear InputError
+    frames = read(str(traj_path), index=":", format="traj")
+    energy, fmax, step = [], [], []
+    for k, at in enumerate(frames):
+        calc = at.calc
+        if calc is None or "energy" not in calc.results or "forces" not in calc.results:
+            raise InputError(f"{str(traj_path)!r}: frame {k} carries no energy and forces; a "
+                             "convergence plot needs the frames an optimizer wrote")
+        energy.append(float(calc.results["energy"]))
+        f_i3 = np.asarray(calc.results["forces"])
+        fmax.append(float(np.sqrt((f_i3**2).sum(axis=1)).max()))
+        step.append(at.info.get("step"))
+    if all(s is not None for s in step):
+        x, xlabel = np.asarray(step, dtype=float), "optimizer step"
+    elif interval is not None:
+        x, xlabel = np.arange(len(frames)) * float(interval), f"optimizer step (frame × {interval})"
+    else:
+        x, xlabel = np.arange(len(frames), dtype=float), "trajectory frame"
+    return {"step": x, "energy": np.asarray(energy), "fmax": np.asarray(fmax),
+            "xlabel": xlabel}
+
+
+def convergence(traj_path: str | Path, out_path: str | Path, interval: int | None = None,
+                dpi: int = 150) -> Path:
+    """Energy and fmax against optimizer step for an aseleaf trajectory, saved to ``out_path``
+    (.png or .pdf); see :func:`read_convergence` for the step axis."""
+    out_path = check_suffix(out_path)
+    data = read_convergence(traj_path, interval)
+    fig = new_figure(figsize=(6.0, 5.0))
+    ax_e, ax_f = fig.subplots(2, 1, sharex=True)
+    ax_e.plot(data["step"], data["energy"], ".-", ms=3)
+    ax_e.set_ylabel(r"energy / $\mathcal{K}a^3$")
+    ax_e.set_title(Path(traj_path).name)
+    ax_f.semilogy(data["step"], data["fmax"], ".-", ms=3, color="C3")
+    ax_f.set_ylabel(r"fmax / $\mathcal{K}a^2$")
+    ax_f.set_xlabel(data["xlabel"])
+    for ax in (ax_e, ax_f):
+        ax.grid(alpha=0.3)
+    return save(fig, out_path, dpi=dpi)

@@ -1,0 +1,204 @@
+"""Flowers (Sec. II): the Gauss–Bonnet bound Eq. `G-B6`, Gauss–Bonnet on meshes, ripples."""
+
+import math
+
+import numpy as np
+import pytest
+
+import aseleaf
+from aseleaf import flower as F
+from aseleaf import metric as M
+from aseleaf.errors import InputError
+
+ROW = math.sqrt(3.0) / 2.0
+R_FIG2 = 300 / (2 * math.pi)
+
+
+def revolution_grid(nx, r_j, z_j):
+    """Mid-surface grid (ny, nx, 3) of a surface of revolution about z, on the lattice's rows."""
+    j = np.arange(len(r_j))[:, None]
+    phi_ji = 2 * np.pi * (np.arange(nx)[None, :] + 0.5 * (j % 2)) / nx
+    r_ji = np.broadcast_to(np.asarray(r_j, dtype=float)[:, None], phi_ji.shape)
+    z_ji = np.broadcast_to(np.asarray(z_j, dtype=float)[:, None], phi_ji.shape)
+    return np.stack([r_ji * np.cos(phi_ji), r_ji * np.sin(phi_ji), z_ji], axis=-1)
+
+
+# --- the bound, Eq. G-B6 -----------------------------------------------------------------------
+def test_bound_of_the_fig2_metrics():
+    assert F.gauss_bonnet_bound(M.Inverse(2 * math.pi / 300), R_FIG2) == pytest.approx(1, 1e-12)
+    assert F.gauss_bonnet_bound(M.Inverse(0.5), R_FIG2) == pytest.approx(23.873, abs=5e-4)
+    # the same from an expression (finite differences) and from a metric's dict
+    assert F.gauss_bonnet_bound(M.parse("1/(1 + y/2)"), R_FIG2) == pytest.approx(23.8732415, 1e-8)
+    assert F.gauss_bonnet_bound({"kind": "inverse", "k": 0.5}, R_FIG2) == pytest.approx(23.873,
+                                                                                         1e-4)
+    # the bound is taken at the rim: a linear metric has the same slope everywhere
+    assert F.gauss_bonnet_bound(M.Linear(1.0, R=10.0), 5.0, y=3.0) == pytest.approx(0.5)
+
+
+def test_bound_refuses_bad_input():
+    with pytest.raises(InputError, match="R_inf must be a positive"):
+        F.gauss_bonnet_bound(M.Inverse(0.5), -1.0)
+    with pytest.raises(InputError, match="depends on x"):
+        F.gauss_bonnet_bound(M.parse("1 + 0.1*sin(x)*y"), 10.0)
+    with pytest.raises(InputError, match="√g_xx\\(y\\)"):
+        F.gauss_bonnet_bound(M.Tensor(gxx="1", gxy="0.1", gyy="1"), 10.0)
+
+
+def test_axisymmetric_profile_exists_only_up_to_the_bound():
+    y_j = np.arange(10) * ROW
+    r_j, z_j = F.axisymmetric_profile(M.Inverse(0.05), 10.0, y_j)  # bound 0.5
+    np.testing.assert_allclose(r_j, 10.0 / (1 + 0.05 * y_j))
+    # meridians are unstretched: each row step has length Δy
+    np.testing.assert_allclose(np.hypot(np.diff(r_j), np.diff(z_j)), ROW, rtol=1e-4)
+    with pytest.raises(InputError, match="no axisymmetric embedding"):
+        F.axisymmetric_profile(M.Inverse(0.11), 10.0, y_j)  # bound 1.1
+
+
+# --- Gauss–Bonnet on analytic meshes ----------------------------------------------------------
+def test_gauss_bonnet_on_a_cylinder_and_a_flat_annulus():
+    nx, ny = 48, 9
+    y_j = np.arange(ny) * ROW
+    cyl = F.gauss_bonnet(revolution_grid(nx, np.full(ny, 8.0), y_j))
+    assert abs(cyl.K_total) < 1e-9 and abs(cyl.kg_rim) < 1e-9 and abs(cyl.kg_far) < 1e-9
+    ann = F.gauss_bonnet(revolution_grid(nx, 20.0 - y_j, np.zeros(ny)))
+    assert abs(ann.K_total) < 1e-9
+    assert ann.kg_rim == pytest.approx(2 * math.pi, abs=1e-9)   # outer circle
+    assert ann.kg_far == pytest.approx(-2 * math.pi, abs=1e-9)  # inner circle
+    # a cone: K = 0 inside, ∮κ_g = ±2π sin(half-angle) on the two circles
+    s = 0.6
+    cone = F.gauss_bonnet(revolution_grid(nx, 20.0 - s * y_j, math.sqrt(1 - s * s) * y_j))
+    assert abs(cone.K_total) < 5e-3  # its staggered rows make the polyhedron slightly bent
+    assert cone.kg_rim == pytest.approx(2 * math.pi * s, rel=2e-3)
+    assert cone.kg_far == pytest.approx(-2 * math.pi * s, rel=2e-3)
+
+
+def test_gauss_bonnet_on_the_exact_trumpet_matches_the_metric():
+    """The surface of revolution with √g_xx = 1/(1 + ky), bound 0.8: Eqs. G-B3–G-B5."""
+    nx, ny, k = 120, 30, 0.8 / (120 / (2 * math.pi))
+    R_inf = nx / (2 * math.pi)
+    y_j = np.arange(ny) * ROW
+    metric = M.Inverse(k)
+    gb = F.gauss_bonnet(revolution_grid(nx, *F.axisymmetric_profile(metric, R_inf, y_j)),
+                        metric, R_inf, y_j)
+    assert abs(gb.residual) < 1e-9  # ∫K dA + ∮_rim κ_g ds + ∮_far κ_g ds = 0 (an annulus)
+    assert gb.K_total == pytest.approx(gb.K_metric, rel=5e-3)
+    assert gb.kg_rim == pytest.approx(gb.kg_rim_metric, rel=5e-3)
+    assert gb.kg_far == pytest.approx(gb.kg_far_metric, rel=5e-3)
+    assert gb.K_total < 0  # a trumpet is saddle-shaped
+
+
+def test_grid_shape_is_checked():
+    with pytest.raises(InputError, match="shape"):
+        F.gauss_bonnet(np.zeros((1, 10, 3)))
+    with pytest.raises(InputError, match="geometry"):
+        F.gauss_bonnet(aseleaf.strip(10, 4, M.Inverse(0.01)))
+
+
+# --- ripples on synthetic rims ------------------------------------------------------------------
+@pytest.mark.parametrize("n", [2, 5, 22, 40])
+@pytest.mark.parametrize("direction", ["height", "radius"])
+def test_ripples_of_a_noisy_cosine_rim(n, direction):
+    rng = np.random.default_rng(n)
+    nx, R, A = 300, 47.7, 0.5
+    phi_r = 2 * np.pi * np.arange(nx) / nx
+    wave_r = A * np.cos(n * phi_r + 0.3) + 0.1 * A * rng.standard_normal(nx)
+    r_r = R + (wave_r if direction == "radius" else 0.0)
+    z_r = wave_r if direction == "height" else np.zeros(nx)
+    # tilt the rim a little: a rigid tilt is not a ripple
+    z_r = z_r + 0.02 * R * np.cos(phi_r)
+    rim_r3 = np.column_stack([r_r * np.cos(phi_r), r_r * np.sin(phi_r), z_r])
+    assert F.ripples(rim_r3) == n
+
+
+def test_flat_and_tilted_rims_have_no_ripples():
+    rng = np.random.default_rng(1)
+    phi_r = 2 * np.pi * np.arange(200) / 200
+    rim_r3 = np.column_stack([30 * np.cos(phi_r), 30 * np.sin(phi_r),
+                              0.3 * np.sin(phi_r) + 0.005 * rng.standard_normal(200)])
+    assert F.ripples(rim_r3) == 0
+    # ...but the same noise counts once it is above the threshold
+    assert F.ripples(rim_r3, threshold=1e-4) > 0
+
+
+def test_count_waves_rejects_bad_input():
+    with pytest.raises(InputError, match="equal length"):
+        F.count_waves(np.zeros(10), np.zeros(9))
+    with pytest.raises(InputError, match="hysteresis"):
+        F.count_waves(np.linspace(0, 6, 10), np.zeros(10), hysteresis=1.5)
+
+
+# --- relaxed cylinders --------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def at_the_bound():
+    """nx = 60 (R∞ = 9.55), √g_xx = 1/(1 + 2πy/60): bound 1, Fig. trumpet (a) scaled down."""
+    at = aseleaf.cylinder(60, 10, M.Inverse(2 * math.pi / 60), noise=1e-2)
+    r = aseleaf.relax(at, fmax=1e-3, steps=5000, progress=False)
+    assert r.converged
+    return at
+
+
+@pytest.fixture(scope="module")
+def above_the_bound():
+    """nx = 60, √g_xx = 1/(1 + y/2): bound 4.8."""
+    at = aseleaf.cylinder(60, 10, M.Inverse(0.5), noise=1e-2)
+    r = aseleaf.relax(at, fmax=1e-3, steps=8000, progress=False)
+    assert r.converged
+    return at
+
+
+def test_at_the_bound_the_cylinder_stays_axisymmetric_with_a_planar_rim(at_the_bound):
+    d = F.diagnose(at_the_bound)
+    assert d["bound"] == pytest.approx(1.0, 1e-5)
+    assert d["ripples"] == 0
+    assert d["amplitude"] < 0.01
+    assert d["rim_planarity"]["planar"]
+    assert d["rim_planarity"]["height_ptp"] < 0.01
+    assert d["rim_planarity"]["tilt_deg"] < 0.1
+    assert d["rim_planarity"]["splay"] > 0.5  # the rim has flared out
+
+
+def test_above_the_bound_the_rim_ripples(above_the_bound):
+    d = F.diagnose(above_the_bound)
+    assert d["bound"] == pytest.approx(4.775, abs=1e-3)
+    assert d["ripples"] > 0
+    assert d["amplitude"] > 0.5
+    assert not d["rim_planarity"]["planar"]
+
+
+def test_gauss_bonnet_on_relaxed_meshes(at_the_bound, above_the_bound):
+    """The annulus identity holds to 1e-9; the buckled sheet realises its metric's ∫K dA to 20%."""
+    for at in (at_the_bound, above_the_bound):
+        gb = F.gauss_bonnet(at)
+        assert abs(gb.residual) < 1e-9
+        assert gb.K_total < 0
+    gb = F.gauss_bonnet(above_the_bound)
+    assert gb.K_total == pytest.approx(gb.K_metric, rel=0.2)
+    assert gb.kg_rim > 2 * math.pi  # no axisymmetric rim could carry this much (Eq. G-B2)
+
+
+def test_mid_surface_of_a_three_layer_cylinder():
+    at = aseleaf.cylinder(24, 4, M.Inverse(0.01), layers=3, noise=0)
+    grid_ji3, y_j = F.mid_surface(at)
+    assert grid_ji3.shape == (4, 24, 3)
+    np.testing.assert_allclose(np.diff(y_j), ROW)
+    # started on the cylinder of radius R∞, the mid-surface lies on it
+    np.testing.assert_allclose(np.hypot(grid_ji3[..., 0], grid_ji3[..., 1]), 24 / (2 * math.pi),
+                               atol=1e-12)
+
+
+def test_mesh_uses_the_lattice_triangles_with_outward_normals():
+    nx, ny = 12, 5
+    at = aseleaf.cylinder(nx, ny, M.Inverse(0.01), noise=0)
+    lat = at.calc.lattice
+    layer0 = (lat.layer_i[lat.i_b] == 0) & (lat.layer_i[lat.j_b] == 0)
+    bonds = {frozenset(p) for p in zip(lat.i_b[layer0], lat.j_b[layer0], strict=True)}
+    faces_t3 = F.mesh_faces(nx, ny)
+    assert len(faces_t3) == 2 * nx * (ny - 1)
+    edges = {frozenset((int(f[a]), int(f[b]))) for f in faces_t3 for a, b in ((0, 1), (1, 2),
+                                                                              (2, 0))}
+    assert edges == bonds  # layer 0 is numbered like the grid: atom j·nx + i
+    grid_ji3, _ = F.mid_surface(at)
+    v = grid_ji3.reshape(-1, 3)
+    n_t3 = np.cross(v[faces_t3[:, 1]] - v[faces_t3[:, 0]], v[faces_t3[:, 2]] - v[faces_t3[:, 0]])
+    centre_t3 = v[faces_t3].mean(axis=1)
+    assert np.all(np.einsum("ij,ij->i", n_t3[:, :2], centre_t3[:, :2]) > 0)

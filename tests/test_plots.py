@@ -1,0 +1,188 @@
+"""aseleaf.plots and the figures Membrane_setup and edge: images are written and non-empty."""
+
+import numpy as np
+import pytest
+
+import aseleaf
+from aseleaf import paper, plots
+from aseleaf.errors import InputError
+
+pytest.importorskip("matplotlib")
+
+
+def _png_pixels(path):
+    import matplotlib.image
+
+    return matplotlib.image.imread(path)
+
+
+def _is_picture(path, min_colours=20):
+    """A real PNG with more than a blank canvas in it."""
+    assert path.is_file() and path.stat().st_size > 5_000
+    img = _png_pixels(path)
+    assert img.ndim == 3 and min(img.shape[:2]) > 100
+    colours = np.unique(np.round(img[..., :3] * 255).reshape(-1, 3), axis=0)
+    return len(colours) >= min_colours
+
+
+@pytest.fixture(scope="module")
+def rippled():
+    """A small strip whose edge is compressed, relaxed a little: it ripples."""
+    at = aseleaf.strip(40, 8, "1 - y/15", period=34.0, origin="edge", noise=0.05)
+    aseleaf.relax(at, fmax=1e-3, steps=300, progress=False)
+    return at
+
+
+def test_render_sheet_png_and_pdf(tmp_path, rippled):
+    assert np.ptp(rippled.positions[:, 2]) > 0.5  # something to see
+    png = plots.render_sheet(rippled, tmp_path / "sheet.png", color_by="height")
+    assert _is_picture(png)
+    pdf = plots.render_sheet(rippled, tmp_path / "sheet.pdf", color_by="energy", elev=20,
+                             azim=-100, vmin=0.0, vmax=0.01)
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+
+
+def test_render_sheet_shading_shows_the_ripples(tmp_path, rippled):
+    """Colour by a constant: only the lighting varies, and it must vary (ripples visible)."""
+    flat = aseleaf.strip(40, 8, "1", period=40.0, origin="edge", noise=0.0)
+    const = np.ones(len(rippled))
+    lit = plots.render_sheet(rippled, tmp_path / "lit.png", color_by=const, colorbar=False)
+    plain = plots.render_sheet(flat, tmp_path / "plain.png", color_by=np.ones(len(flat)),
+                               colorbar=False)
+    assert _is_picture(lit, min_colours=30)
+    assert not _is_picture(plain, min_colours=30)
+
+
+def test_render_into_axes_and_bad_targets(tmp_path, rippled):
+    fig = plots.new_figure()
+    ax = fig.add_subplot(projection="3d")
+    assert plots.render_sheet(rippled, ax) is ax
+    with pytest.raises(InputError, match="3-D Axes"):
+        plots.render_sheet(rippled, fig.add_subplot())
+    with pytest.raises(InputError, match=r"'\.jpeg'.*\.png, \.pdf"):
+        plots.render_sheet(rippled, tmp_path / "sheet.jpeg")
+
+
+@pytest.mark.parametrize("horizontal", ["x", "y"])
+def test_material_plane(tmp_path, rippled, horizontal):
+    fig = plots.new_figure()
+    ax = fig.add_subplot()
+    art = plots.material_plane(rippled, ax, color_by="energy", horizontal=horizontal)
+    np.testing.assert_allclose(art.get_array().min(), plots.mesh.vertex_values(
+        rippled, rippled.get_potential_energies()).min())
+    width = 40.5 if horizontal == "x" else 7 * np.sqrt(3) / 2  # unrolled: 41 columns, offset rows
+    assert ax.dataLim.width == pytest.approx(width, rel=1e-9)
+    assert _is_picture(plots.save(fig, tmp_path / "plane.png"))
+    with pytest.raises(InputError, match="horizontal"):
+        plots.material_plane(rippled, ax, horizontal="z")
+
+
+def test_convergence_plot_of_a_relaxation(tmp_path):
+    at = aseleaf.strip(16, 4, "1 - y/20", period=15.0, noise=0.02)
+    traj = tmp_path / "leaf.traj"
+    r = aseleaf.relax(at, fmax=1e-4, steps=80, trajectory=traj, traj_interval=5, progress=False)
+    data = plots.read_convergence(traj)
+    assert data["xlabel"] == "optimizer step"
+    assert data["step"][-1] == r.steps and len(data["step"]) == 1 + r.steps // 5 + (
+        r.steps % 5 != 0)
+    assert data["energy"][-1] == pytest.approx(r.energy, rel=1e-12)
+    assert data["fmax"][-1] == pytest.approx(r.fmax, rel=1e-12)
+    assert data["energy"][-1] < data["energy"][0]
+    out = plots.convergence(traj, tmp_path / "convergence.png")
+    assert _is_picture(out)
+    assert plots.convergence(traj, tmp_path / "convergence.pdf").stat().st_size > 1000
+
+
+def test_convergence_needs_energies(tmp_path):
+    from ase.io import write
+
+    bare = aseleaf.strip(8, 3, "1")
+    bare.calc = None
+    write(tmp_path / "bare.traj", bare)
+    with pytest.raises(InputError, match="no energy and forces"):
+        plots.convergence(tmp_path / "bare.traj", tmp_path / "c.png")
+    with pytest.raises(InputError, match="no such trajectory"):
+        plots.convergence(tmp_path / "missing.traj", tmp_path / "c.png")
+
+
+def test_paper_edge_quick(tmp_path):
+    summary = paper.make("edge", tmp_path, quick=True)
+    assert _is_picture(tmp_path / "edge.png")
+    assert (tmp_path / "edge.pdf").stat().st_size > 1000
+    assert {str(tmp_path / "edge.png"), str(tmp_path / "edge.pdf")} <= set(summary["files"])
+    rows = summary["curves"]
+    assert [r["sqrt_g0"] for r in rows] == pytest.approx([1.2, 4 / 3, 2, 3, 4, 5.6])
+    # fixed λ: every curve spans three wavelengths; the waves grow taller with √g0
+    assert all(r["lx_end"] == pytest.approx(3.0) for r in rows)
+    assert np.all(np.diff([r["ly_max"] - r["ly_min"] for r in rows]) > 0)
+    assert summary["self_contact_sqrt_g0"] == pytest.approx(5.6033, abs=1e-3)
+
+
+def test_paper_membrane_setup_quick(tmp_path):
+    summary = paper.make("Membrane_setup", tmp_path, quick=True)
+    for name in ("Membrane_setup.png", "Membrane_setup.pdf"):
+        assert (tmp_path / name).stat().st_size > 5_000
+    assert _is_picture(tmp_path / "Membrane_setup.png")
+    assert set(map(str, summary["files"])) >= {str(tmp_path / "Membrane_setup.png")}
+    assert summary["steps"] > 0 and np.isfinite(summary["energy"])
+    assert summary["edge_to_bulk"] == pytest.approx(summary["sqrt_gxx_edge"]
+                                                    / summary["sqrt_gxx_far"])
+
+
+def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch):
+    """A run killed between chunks continues from its trajectory to the same end state."""
+    from aseleaf.figures import membrane_setup as ms
+
+    setup = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
+                     chunk=10, fmax=1e-9)
+    whole, state = ms.run(tmp_path / "whole", setup)
+    assert state["steps"] == 20 + 40 and state["done"]  # stage 1, then the final stage 2
+    assert [h["stage"] for h in state["history"]] == [1, 1, 2, 2, 2, 2]
+
+    calls = {"n": 0}
+    real_relax = aseleaf.relax
+
+    def dying_relax(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return real_relax(*args, **kwargs)
+
+    monkeypatch.setattr(aseleaf, "relax", dying_relax)
+    (tmp_path / "cut").mkdir()
+    with pytest.raises(KeyboardInterrupt):
+        ms.run(tmp_path / "cut", setup)
+    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    back = aseleaf.load(tmp_path / "cut" / "Membrane_setup.traj")
+    assert back.info["step"] == 30
+    resumed, state2 = ms.run(tmp_path / "cut", setup)
+    assert state2["resumed"] and state2["steps"] == state["steps"]
+    np.testing.assert_allclose(resumed.positions, whole.positions, atol=1e-10)
+    assert resumed.cell[0, 0] == pytest.approx(setup.period)
+    # a finished run is not run again; another setup in the same folder is refused
+    again, state3 = ms.run(tmp_path / "cut", setup)
+    assert state3["steps"] == state["steps"]
+    with pytest.raises(InputError, match="another setup"):
+        ms.run(tmp_path / "cut", ms.Setup(nx=24, ny=8, stages=3))
+
+
+def test_membrane_setup_schedule_ends_at_the_paper_metric():
+    from aseleaf.figures import membrane_setup as ms
+
+    full = ms.FULL
+    assert (full.nx, full.ny) == (600, 60)
+    s, period = full.stage(full.stages)
+    assert s == 1.0 and period == pytest.approx(600 * full.sqrt_gxx_far)
+    m = full.metric(1.0)
+    y = np.array([0.0, 10.0, full.y_far])
+    np.testing.assert_allclose(m.sqrt_gxx(y), 0.7 * np.exp(-y / 12) + 0.3 * np.exp(-y / 36))
+    assert full.ratio == pytest.approx(1 / (0.7 * np.exp(-full.y_far / 12)
+                                            + 0.3 * np.exp(-full.y_far / 36)))
+    # every stage keeps the far side at its rest length and the edge at √g = 1
+    for k in range(1, full.stages + 1):
+        s, period = full.stage(k)
+        mk = full.metric(s)
+        assert mk.sqrt_gxx(0.0) == pytest.approx(1.0)
+        assert period == pytest.approx(full.nx * mk.sqrt_gxx(full.y_far))
+    ratios = [full.nx / full.stage(k)[1] for k in range(1, full.stages + 1)]
+    assert np.all(np.diff(ratios) > 0) and ratios[-1] == pytest.approx(full.ratio)

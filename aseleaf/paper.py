@@ -41,3 +41,17 @@ def make(name: str, out: str | Path, quick: bool = False) -> dict[str, Any]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     return module.make(out, quick=quick)
+
+
+def script(name: str, argv: list[str] | None = None) -> int:
+    """``python examples/NAME.py --out DIR [--quick]``: make one figure, print its summary."""
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(description=f"Fig. {name}: {FIGURES[name][1]}")
+    parser.add_argument("--out", default="figures", help="output folder (default: figures)")
+    parser.add_argument("--quick", action="store_true", help="small sizes, under a minute")
+    args = parser.parse_args(argv)
+    summary = make(name, args.out, quick=args.quick)
+    print(json.dumps(summary, indent=2, default=str))
+    return 0

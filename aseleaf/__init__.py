@@ -9,7 +9,7 @@ import os as _os
 # passive waiting, 4,800-atom strip). Set before Numba loads OpenMP.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from . import metric
+from . import analytic, continuum, elastica, flower, mesh, metric, plots
 from .calculator import LeafCalculator
 from .errors import InputError
 from .io import load
@@ -19,6 +19,7 @@ from .relax import RelaxResult, relax
 __version__ = "0.1.0"
 
 __all__ = [
-    "metric", "LeafCalculator", "InputError", "SheetSpec", "strip", "cylinder", "relax",
-    "RelaxResult", "load",
+    "analytic", "continuum", "elastica", "flower", "mesh", "metric", "plots",
+    "LeafCalculator", "InputError", "SheetSpec", "strip", "cylinder", "relax", "RelaxResult",
+    "load",
 ]

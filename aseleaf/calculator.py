@@ -98,7 +98,9 @@ class LeafCalculator(Calculator):
         cellx_3 = (np.array(self.atoms.cell[0], dtype=np.float64) if self.atoms.pbc[0]
                    else np.zeros(3))
         K, a = self.parameters["K"], self.parameters["sheet"].get("a", 1.0)
-        d_b = self._d_b = np.empty(lat.n_bonds)
+        if getattr(self, "_d_b", None) is None or len(self._d_b) != lat.n_bonds:
+            self._d_b = np.empty(lat.n_bonds)  # per-bond scratch, reused between calls
+        d_b = self._d_b
         sum_d2, virial_6 = _kernels.bond_pass(pos_i3, cellx_3, lat.i_b, lat.j_b, lat.shift_b,
                                               lat.rest2_b, d_b)
         forces_i3 = np.empty((n, 3))

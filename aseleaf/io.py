@@ -52,7 +52,6 @@ def load(path: str | Path, index: int = -1) -> Atoms:
     if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
         raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
                          "LeafCalculator sheet and metric")
-    results = dict(calc.results)
     new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
                          K=params.get("K", 1.0))
     if len(atoms) != len(new.lattice.material_i3):
@@ -61,8 +60,6 @@ def load(path: str | Path, index: int = -1) -> Atoms:
     atoms.calc = new
     if "material" not in atoms.arrays:
         atoms.set_array("material", new.lattice.material_i3)
-    atoms.info.setdefault("stored_results", {k: v for k, v in results.items()
-                                             if k in ("energy", "free_energy")})
     return atoms
 
 

@@ -80,35 +80,30 @@ def initial_positions(atoms: Atoms, initial: str | Atoms | Path, seed: int | Non
     """
     from .lattice import SheetSpec, flat_positions
 
-    calc = atoms.calc
-    if isinstance(initial, str) and initial not in INITIALS and not (
-            initial.endswith(".traj") or Path(initial).exists()):
+    if isinstance(initial, str) and initial in INITIALS:
+        cell = atoms.cell.array.copy()
+        if initial == "current":
+            return atoms.positions.copy(), cell, "current"
+        if initial == "analytic":
+            from .analytic import sheet_start
+
+            return sheet_start(atoms), cell, "analytic"
+        spec = _with_period(SheetSpec(**atoms.calc.parameters["sheet"]), atoms)
+        return (flat_positions(spec, atoms.calc.lattice.material_i3, noise=noise, seed=seed),
+                cell, "flat")
+    named_path = isinstance(initial, Path) or (isinstance(initial, str) and (
+        initial.endswith(".traj") or Path(initial).exists()))
+    if not (isinstance(initial, Atoms) or named_path):
         raise InputError(f"initial must be one of {', '.join(INITIALS)}, an Atoms or a .traj "
                          f"path; got {initial!r}")
-    if isinstance(initial, Atoms | str | Path) and not (isinstance(initial, str)
-                                                        and initial in INITIALS):
-        if not isinstance(initial, Atoms):
-            from .io import load
+    if not isinstance(initial, Atoms):
+        from .io import load
 
-            initial = load(initial)
-        if len(initial) != len(atoms):
-            raise InputError(f"the initial shape has {len(initial)} atoms; the sheet has "
-                             f"{len(atoms)}")
-        return initial.positions.copy(), initial.cell.array.copy(), "given"
-    if initial == "current":
-        return atoms.positions.copy(), atoms.cell.array.copy(), "current"
-    spec = SheetSpec(**calc.parameters["sheet"])
-    X_i3 = calc.lattice.material_i3
-    cell = atoms.cell.array.copy()
-    if initial == "flat":
-        spec_now = _with_period(spec, atoms)
-        return flat_positions(spec_now, X_i3, noise=noise, seed=seed), cell, "flat"
-    if initial == "analytic":
-        from .analytic import sheet_start
-
-        return sheet_start(atoms), cell, "analytic"
-    raise InputError(f"initial must be one of {', '.join(INITIALS)}, an Atoms or a .traj path; "
-                     f"got {initial!r}")
+        initial = load(initial)
+    if len(initial) != len(atoms):
+        raise InputError(f"the initial shape has {len(initial)} atoms; the sheet has "
+                         f"{len(atoms)}")
+    return initial.positions.copy(), initial.cell.array.copy(), "given"
 
 
 def _with_period(spec, atoms: Atoms):

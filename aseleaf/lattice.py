@@ -34,13 +34,15 @@ from ase import Atoms
 from .errors import InputError
 from .metric import Metric, from_dict
 
-__all__ = ["SheetSpec", "Lattice", "build_lattice", "strip", "cylinder", "flat_positions"]
+__all__ = ["SheetSpec", "Lattice", "build_lattice", "strip", "cylinder", "flat_positions",
+           "taper_profile", "taper_positions"]
 
 ROW = math.sqrt(3.0) / 2.0        # row spacing / a
 LAYER_SHIFT = 1.0 / math.sqrt(3.0)  # y shift of the B layer / a
 LAYER_GAP = math.sqrt(2.0 / 3.0)    # layer spacing / a (t of the paper for two layers)
 GEOMETRIES = ("strip", "cylinder")
 ORIGINS = ("center", "edge")
+STARTS = ("flat", "taper")
 
 
 @dataclass(frozen=True)
@@ -192,6 +194,60 @@ def flat_positions(spec: SheetSpec, material_i3: np.ndarray, noise: float = 1e-3
     return pos
 
 
+def taper_profile(lat: Lattice) -> dict[str, np.ndarray]:
+    """The meridian of a cylinder's tapered start: per material row y_k (all layers).
+
+    Each row wants the radius r0(y) = C(y)/2π, C(y) the sum of the rest lengths
+    of its x-bonds (R∞√g_xx(y) for a metric of y alone). A surface of
+    revolution with g_yy = 1 has a unit-speed meridian, |dr/dy| ≤ 1, so the
+    start takes the largest such r(y) ≤ r0(y),
+
+        r(y) = min over rows y' of r0(y') + |y − y'|,
+
+    and z(y) = ∫ √(1 − r'²) dy. Where r0 is no steeper than that (bound ≤ 1,
+    Eq. `G-B6`) r = r0: the axisymmetric embedding of the metric. Where it is
+    steeper (the rim above the bound) the rows start shorter than their rest
+    length: compressed, never stretched. Returns y, r0, r, z and the unit
+    tangent (dr, dz)/dy of the meridian at each row.
+    """
+    spec, X = lat.spec, lat.material_i3
+    if spec.geometry != "cylinder":
+        raise InputError(f"a tapered start is for cylinders, not a {spec.geometry!r}")
+    y_k, row_i = np.unique(np.round(X[:, 1] / spec.a, 9), return_inverse=True)
+    delta_b3 = X[lat.j_b] - X[lat.i_b]
+    along_x_b = (np.abs(delta_b3[:, 1]) < 1e-9 * spec.a) & (np.abs(delta_b3[:, 2]) < 1e-9 * spec.a)
+    circumference_k = np.zeros(len(y_k))
+    np.add.at(circumference_k, row_i[lat.i_b[along_x_b]], np.sqrt(lat.rest2_b[along_x_b]))
+    rows_k = np.bincount(row_i, minlength=len(y_k)) / spec.nx  # layers sharing that y
+    r0_k = circumference_k / rows_k / (2 * math.pi)
+    y_k = y_k * spec.a
+    r_k = (r0_k[None, :] + np.abs(y_k[:, None] - y_k[None, :])).min(axis=1)
+    slope_k = np.clip(np.diff(r_k) / np.diff(y_k), -1.0, 1.0)
+    dzdy_k = np.sqrt(1.0 - slope_k**2)
+    z_k = np.concatenate([[0.0], np.cumsum(dzdy_k * np.diff(y_k))])
+    t_k = np.column_stack([slope_k, dzdy_k])
+    t_k = np.vstack([t_k[:1], 0.5 * (t_k[1:] + t_k[:-1]), t_k[-1:]])
+    t_k /= np.linalg.norm(t_k, axis=1, keepdims=True)
+    return {"y": y_k, "r0": r0_k, "r": r_k, "z": z_k, "tangent": t_k, "row_i": row_i}
+
+
+def taper_positions(lat: Lattice, noise: float = 1e-3, seed: int | None = 0) -> np.ndarray:
+    """A cylinder started on the surface of revolution of :func:`taper_profile` (Sec. II).
+
+    An atom at material (x, y, Z) sits at angle 2πx/(nx·a) on the meridian
+    point of its row, moved by Z along the meridian's normal, with seeded
+    radial noise of amplitude ``noise``·a to let it buckle.
+    """
+    p = taper_profile(lat)
+    X, k = lat.material_i3, p["row_i"]
+    t_i2 = p["tangent"][k]
+    kick_i = noise * lat.spec.a * np.random.default_rng(seed).standard_normal(len(X))
+    r_i = p["r"][k] + X[:, 2] * t_i2[:, 1] + kick_i   # normal (n_r, n_z) = (dz, −dr)/dy
+    z_i = p["z"][k] - X[:, 2] * t_i2[:, 0]
+    phi_i = X[:, 0] * (2 * math.pi / lat.spec.material_length)
+    return np.column_stack([r_i * np.cos(phi_i), r_i * np.sin(phi_i), z_i])
+
+
 def _cell(spec: SheetSpec, X_i3: np.ndarray) -> np.ndarray:
     """The cell: cell[0,0] = λ for an x-periodic strip; y and z lengths only enclose the sheet."""
     span = np.ptp(X_i3, axis=0) + 10 * spec.a
@@ -204,15 +260,23 @@ def _cell(spec: SheetSpec, X_i3: np.ndarray) -> np.ndarray:
 
 
 def make_sheet(spec: SheetSpec, metric: Metric | dict, K: float = 1.0, noise: float = 1e-3,
-               seed: int | None = 0) -> Atoms:
-    """Atoms for ``spec`` with a :class:`~aseleaf.calculator.LeafCalculator` attached."""
+               seed: int | None = 0, start: str = "flat") -> Atoms:
+    """Atoms for ``spec`` with a :class:`~aseleaf.calculator.LeafCalculator` attached.
+
+    ``start``: ``"flat"`` (:func:`flat_positions`) or, for cylinders, ``"taper"``
+    (:func:`taper_positions`).
+    """
     from .calculator import LeafCalculator
 
+    if start not in STARTS:
+        raise InputError(f"start must be one of {', '.join(map(repr, STARTS))}, not {start!r}")
     calc = LeafCalculator(sheet=spec.todict(), metric=from_dict(metric).todict(), K=K)
     lat = calc.lattice
+    positions = (taper_positions(lat, noise=noise, seed=seed) if start == "taper"
+                 else flat_positions(spec, lat.material_i3, noise=noise, seed=seed))
     atoms = Atoms(
         symbols=["C"] * len(lat.material_i3),
-        positions=flat_positions(spec, lat.material_i3, noise=noise, seed=seed),
+        positions=positions,
         cell=_cell(spec, lat.material_i3),
         pbc=[spec.geometry == "strip" and spec.period is not None, False, False],
         tags=lat.layer_i,
@@ -245,16 +309,22 @@ def strip(nx: int, ny: int, metric: Metric | dict | str, period: float | None = 
 
 def cylinder(nx: int, ny: int, metric: Metric | dict | str, layers: int = 2,
              origin: str = "edge", a: float = 1.0, K: float = 1.0, noise: float = 1e-3,
-             seed: int | None = 0) -> Atoms:
+             seed: int | None = 0, start: str = "cylinder") -> Atoms:
     """The sheet closed on itself in x: circumference nx·a, radius R∞ = nx·a/2π (Sec. II).
 
-    The last column is bonded to the first (no periodic cell). It starts on a
-    cylinder about the z axis with material y along z; with ``origin="edge"``
-    y = 0 is the rim where Eq. `G-B6` takes ∂√g_xx/∂y.
+    The last column is bonded to the first (no periodic cell); the axis is z
+    and material y runs along it. With ``origin="edge"`` y = 0 is the rim
+    where Eq. `G-B6` takes ∂√g_xx/∂y. ``start="cylinder"`` starts on the
+    cylinder of radius R∞; ``start="taper"`` on the surface of revolution of
+    radius ≈ R∞√g_xx(y) (:func:`taper_positions`), which long sheets need: on
+    the cylinder their narrow end starts stretched many times its rest length.
     """
+    if start not in ("cylinder", "taper"):
+        raise InputError(f"a cylinder's start must be 'cylinder' or 'taper', not {start!r}")
     if isinstance(metric, str):
         from .metric import parse
 
         metric = parse(metric)
     spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="cylinder", origin=origin, a=a)
-    return make_sheet(spec, metric, K=K, noise=noise, seed=seed)
+    return make_sheet(spec, metric, K=K, noise=noise, seed=seed,
+                      start="taper" if start == "taper" else "flat")

@@ -9,8 +9,8 @@ import aseleaf
 from aseleaf import flower as F
 from aseleaf import metric as M
 from aseleaf.errors import InputError
+from aseleaf.lattice import LAYER_GAP, ROW
 
-ROW = math.sqrt(3.0) / 2.0
 R_FIG2 = 300 / (2 * math.pi)
 
 
@@ -202,3 +202,60 @@ def test_mesh_uses_the_lattice_triangles_with_outward_normals():
     n_t3 = np.cross(v[faces_t3[:, 1]] - v[faces_t3[:, 0]], v[faces_t3[:, 2]] - v[faces_t3[:, 0]])
     centre_t3 = v[faces_t3].mean(axis=1)
     assert np.all(np.einsum("ij,ij->i", n_t3[:, :2], centre_t3[:, :2]) > 0)
+
+
+# --- the tapered start --------------------------------------------------------------------------
+@pytest.mark.parametrize("k_R", [0.3, 0.7, 1.0])
+def test_taper_start_is_the_axisymmetric_embedding_below_the_bound(k_R):
+    """R∞k ≤ 1: every row starts at its rest radius R∞√g_xx(y), on a unit-speed meridian."""
+    from aseleaf.lattice import taper_profile
+
+    nx, ny = 60, 12
+    R_inf = nx / (2 * math.pi)
+    metric = M.Inverse(k_R / R_inf)
+    at = aseleaf.cylinder(nx, ny, metric, start="taper", noise=0)
+    p = taper_profile(at.calc.lattice)
+    np.testing.assert_allclose(p["r0"], R_inf * metric.sqrt_gxx(p["y"]), rtol=1e-9)  # y to 1e-9
+    np.testing.assert_allclose(p["r"], p["r0"], rtol=1e-12)
+    assert (np.abs(np.diff(p["r"])) <= np.diff(p["y"]) * (1 + 1e-9)).all()  # no clipping
+    np.testing.assert_allclose(np.hypot(np.diff(p["r"]), np.diff(p["z"])), np.diff(p["y"]))
+    # the atoms: axisymmetric, and off their row's circle only by the layers' normal offset
+    layer = at.get_tags()
+    for t in range(2):
+        r_ji = np.hypot(*at.positions[layer == t][:, :2].T).reshape(ny, nx)
+        assert np.ptp(r_ji, axis=1).max() < 1e-9
+    # stretched only by bending: the layers sit ±t/2 off the mid-surface
+    at.get_potential_energy()
+    assert at.calc.max_stretch() < 1 + 0.5 * LAYER_GAP / p["r"].min() + 1e-3
+
+
+def test_taper_start_far_above_the_bound_is_compressed_not_stretched():
+    """R∞k = 23.9 (Fig. trumpet b): r(y) ≤ R∞√g_xx(y), |dr/dy| ≤ 1; a long sheet can start."""
+    from aseleaf.lattice import taper_profile
+
+    nx, ny = 300, 60
+    metric = M.Inverse(0.5)
+    R_inf = nx / (2 * math.pi)
+    at = aseleaf.cylinder(nx, ny, metric, start="taper", noise=0)
+    p = taper_profile(at.calc.lattice)
+    assert (p["r"] <= p["r0"] * (1 + 1e-12)).all()
+    assert (np.abs(np.diff(p["r"])) <= np.diff(p["y"]) * (1 + 1e-9)).all()
+    # the rim: min over y of R∞√g_xx(y) + y, 17.5 for 1/(1 + y/2) at R∞ = 47.7
+    y = np.linspace(0, 60, 60001)
+    assert p["r"][0] == pytest.approx((R_inf * metric.sqrt_gxx(y) + y).min(), abs=1e-3)
+    assert p["r"][0] == pytest.approx(17.54, abs=0.01)
+    at.get_potential_energy()
+    assert at.calc.max_stretch() < 1.3
+    cyl = aseleaf.cylinder(nx, ny, metric, noise=0)
+    cyl.get_potential_energy()
+    assert cyl.calc.max_stretch() > 10  # why the cylinder start cannot take this sheet
+
+
+def test_taper_start_rejects_strips_and_unknown_starts():
+    from aseleaf.lattice import taper_positions
+
+    with pytest.raises(InputError, match="'cylinder' or 'taper'"):
+        aseleaf.cylinder(12, 3, "1", start="cone")
+    at = aseleaf.strip(12, 3, "1", period=12)
+    with pytest.raises(InputError, match="for cylinders"):
+        taper_positions(at.calc.lattice)

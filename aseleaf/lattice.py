@@ -35,7 +35,8 @@ from .errors import InputError
 from .metric import Metric, from_dict
 
 __all__ = ["SheetSpec", "Lattice", "build_lattice", "strip", "cylinder", "flat_positions",
-           "taper_profile", "taper_positions"]
+           "taper_profile", "taper_positions",
+           "row_rest_lengths", "wave_positions"]
 
 ROW = math.sqrt(3.0) / 2.0        # row spacing / a
 LAYER_SHIFT = 1.0 / math.sqrt(3.0)  # y shift of the B layer / a
@@ -194,6 +195,24 @@ def flat_positions(spec: SheetSpec, material_i3: np.ndarray, noise: float = 1e-3
     return pos
 
 
+def row_rest_lengths(lat: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(y_k, length_k, row_i): each material row's y, its rest length along x, and each atom's row.
+
+    A row is a line of atoms of one material y (rows of different layers at
+    the same y share one entry); its rest length is the sum of the rest
+    lengths of its x-bonds, nx·a·√g_xx(y) for a metric of y alone, averaged
+    over the layers that share it. Free-ended strips have nx − 1 x-bonds a row.
+    """
+    spec, X = lat.spec, lat.material_i3
+    y_k, row_i = np.unique(np.round(X[:, 1] / spec.a, 9), return_inverse=True)
+    delta_b3 = X[lat.j_b] - X[lat.i_b]
+    along_x_b = (np.abs(delta_b3[:, 1]) < 1e-9 * spec.a) & (np.abs(delta_b3[:, 2]) < 1e-9 * spec.a)
+    length_k = np.zeros(len(y_k))
+    np.add.at(length_k, row_i[lat.i_b[along_x_b]], np.sqrt(lat.rest2_b[along_x_b]))
+    rows_k = np.bincount(row_i, minlength=len(y_k)) / spec.nx  # layers sharing that y
+    return y_k * spec.a, length_k / rows_k, row_i
+
+
 def taper_profile(lat: Lattice) -> dict[str, np.ndarray]:
     """The meridian of a cylinder's tapered start: per material row y_k (all layers).
 
@@ -210,17 +229,11 @@ def taper_profile(lat: Lattice) -> dict[str, np.ndarray]:
     length: compressed, never stretched. Returns y, r0, r, z and the unit
     tangent (dr, dz)/dy of the meridian at each row.
     """
-    spec, X = lat.spec, lat.material_i3
+    spec = lat.spec
     if spec.geometry != "cylinder":
         raise InputError(f"a tapered start is for cylinders, not a {spec.geometry!r}")
-    y_k, row_i = np.unique(np.round(X[:, 1] / spec.a, 9), return_inverse=True)
-    delta_b3 = X[lat.j_b] - X[lat.i_b]
-    along_x_b = (np.abs(delta_b3[:, 1]) < 1e-9 * spec.a) & (np.abs(delta_b3[:, 2]) < 1e-9 * spec.a)
-    circumference_k = np.zeros(len(y_k))
-    np.add.at(circumference_k, row_i[lat.i_b[along_x_b]], np.sqrt(lat.rest2_b[along_x_b]))
-    rows_k = np.bincount(row_i, minlength=len(y_k)) / spec.nx  # layers sharing that y
-    r0_k = circumference_k / rows_k / (2 * math.pi)
-    y_k = y_k * spec.a
+    y_k, length_k, row_i = row_rest_lengths(lat)
+    r0_k = length_k / (2 * math.pi)
     r_k = (r0_k[None, :] + np.abs(y_k[:, None] - y_k[None, :])).min(axis=1)
     slope_k = np.clip(np.diff(r_k) / np.diff(y_k), -1.0, 1.0)
     dzdy_k = np.sqrt(1.0 - slope_k**2)
@@ -246,6 +259,71 @@ def taper_positions(lat: Lattice, noise: float = 1e-3, seed: int | None = 0) -> 
     z_i = p["z"][k] - X[:, 2] * t_i2[:, 0]
     phi_i = X[:, 0] * (2 * math.pi / lat.spec.material_length)
     return np.column_stack([r_i * np.cos(phi_i), r_i * np.sin(phi_i), z_i])
+
+
+def wave_positions(lat: Lattice, modes, seed: int | None = 0, samples: int = 4096) -> np.ndarray:
+    """An x-periodic strip started with every row as long as its rest length, in waves.
+
+    ``modes`` is a sequence of (m, A, ℓ): m waves per period with weight
+    A·e^(−y/ℓ) at material y (ℓ = inf: the same weight across the sheet).
+    Row y, of rest length S(y) > λ (:func:`row_rest_lengths`), is laid on the
+    curve of arclength s ∈ [0, S] whose tangent angle is
+
+        θ(s) = c_y Σ A e^(−y/ℓ) sin(2πms/S + φ_m),
+
+    c_y > 0 chosen so that the curve advances by exactly λ over its length
+    (∫cos θ ds = λ), any drift in z over the period taken out linearly; its
+    atoms are spaced evenly in s and the layers sit along the normal. The
+    curvature θ′ is smooth and bounded (c_y·Σ 2πmA/S), so even a row many times
+    longer than λ folds into round waves, not cusps. Rows no longer than λ lie
+    flat. The phases φ_m are drawn from ``seed``. This lets a sheet whose edge
+    is far longer than its period (Fig. `Membrane_setup`) start with its rows
+    at rest instead of crushed.
+    """
+    from scipy.optimize import brentq
+
+    spec, X = lat.spec, lat.material_i3
+    if spec.geometry != "strip" or spec.period is None:
+        raise InputError("a wave start is for x-periodic strips (give a period)")
+    modes = [(int(m), float(A), float(ell)) for m, A, ell in modes]
+    if not modes or any(m < 1 or not (A > 0 and ell > 0) for m, A, ell in modes):
+        raise InputError(f"modes must be (m ≥ 1, A > 0, ℓ > 0) triples, got {modes!r}")
+    lam, L = spec.period, spec.material_length
+    phase_m = np.random.default_rng(seed).uniform(0, 2 * math.pi, len(modes))
+    t_s = np.linspace(0.0, 1.0, samples + 1)  # s/S
+    y_k, length_k, row_i = row_rest_lengths(lat)
+    pos = X.copy()
+    for k, (y, S) in enumerate(zip(y_k, length_k, strict=True)):
+        sel = row_i == k
+        if S <= lam:
+            pos[sel, 0] *= lam / L
+            continue
+        shape_s = sum(A * math.exp(-y / ell) * np.sin(2 * math.pi * m * t_s + ph)
+                      for (m, A, ell), ph in zip(modes, phase_m, strict=True))
+
+        def advance(c, shape_s=shape_s, S=S):  # ∫cos θ ds − λ, trapezoid
+            return S * np.trapezoid(np.cos(c * shape_s), t_s) - lam
+
+        # ∫cos θ falls from S at c = 0: bracket its first crossing of λ
+        c_grid = np.linspace(0.0, 20.0 / max(np.abs(shape_s).max(), 1e-300), 401)
+        falls = np.nonzero(S * np.trapezoid(np.cos(np.outer(c_grid, shape_s)), t_s, axis=1)
+                           <= lam)[0]
+        if len(falls) == 0:
+            raise InputError(f"modes {modes!r} cannot fold row y = {y:.4g} (length {S:.4g}) "
+                             f"into the period {lam:.4g}")
+        c = brentq(advance, c_grid[falls[0] - 1], c_grid[falls[0]], xtol=1e-13)
+        theta_s = c * shape_s
+        ds = S / samples
+        x_s = np.concatenate([[0.0], np.cumsum(0.5 * (np.cos(theta_s[1:]) + np.cos(theta_s[:-1])))
+                              * ds])
+        z_s = np.concatenate([[0.0], np.cumsum(0.5 * (np.sin(theta_s[1:]) + np.sin(theta_s[:-1])))
+                              * ds])
+        z_s -= t_s * z_s[-1]  # periodic in z
+        t_i = X[sel, 0] / L
+        theta_i = np.interp(t_i, t_s, theta_s)
+        pos[sel, 0] = np.interp(t_i, t_s, x_s) - X[sel, 2] * np.sin(theta_i)
+        pos[sel, 2] = np.interp(t_i, t_s, z_s) + X[sel, 2] * np.cos(theta_i)
+    return pos
 
 
 def _cell(spec: SheetSpec, X_i3: np.ndarray) -> np.ndarray:

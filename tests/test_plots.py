@@ -129,15 +129,17 @@ def test_paper_membrane_setup_quick(tmp_path):
                                                     / summary["sqrt_gxx_far"])
 
 
-def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch):
+@pytest.mark.parametrize("start, stages", [("ramp", [1, 1, 2, 2, 2, 2]), ("waves", [2] * 4)])
+def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages):
     """A run killed between chunks continues from its trajectory to the same end state."""
     from aseleaf.figures import membrane_setup as ms
 
     setup = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                     chunk=10, fmax=1e-9)
+                     chunk=10, fmax=1e-9, start=start, waves=(2, 1))
     whole, state = ms.run(tmp_path / "whole", setup)
-    assert state["steps"] == 20 + 40 and state["done"]  # stage 1, then the final stage 2
-    assert [h["stage"] for h in state["history"]] == [1, 1, 2, 2, 2, 2]
+    # the ramp: stage 1, then the final stage 2; waves: the final stage only
+    assert state["steps"] == 10 * len(stages) and state["done"]
+    assert [h["stage"] for h in state["history"]] == stages
 
     calls = {"n": 0}
     real_relax = aseleaf.relax
@@ -154,7 +156,7 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch):
         ms.run(tmp_path / "cut", setup)
     monkeypatch.setattr(aseleaf, "relax", real_relax)
     back = aseleaf.load(tmp_path / "cut" / "Membrane_setup.traj")
-    assert back.info["step"] == 30
+    assert back.info["step"] == 30  # three chunks of 10 landed
     resumed, state2 = ms.run(tmp_path / "cut", setup)
     assert state2["resumed"] and state2["steps"] == state["steps"]
     np.testing.assert_allclose(resumed.positions, whole.positions, atol=1e-10)
@@ -164,6 +166,19 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch):
     assert state3["steps"] == state["steps"]
     with pytest.raises(InputError, match="another setup"):
         ms.run(tmp_path / "cut", ms.Setup(nx=24, ny=8, stages=3))
+
+
+def test_membrane_setup_wave_start_folds_each_term_into_its_generation():
+    """The default start: rows at rest length, m = 9 waves at the edge, 3 deep in the sheet."""
+    from aseleaf.figures import membrane_setup as ms
+
+    setup = ms.FULL
+    assert setup.start == "waves" and setup.first_stage == setup.stages
+    assert setup.wave_modes() == [(9, 0.7, 12.0), (3, 0.3, 36.0)]
+    with pytest.raises(InputError, match="start must be"):
+        ms.Setup(start="crumple")
+    with pytest.raises(InputError, match="wave numbers"):
+        ms.Setup(waves=(9,))
 
 
 def test_membrane_setup_schedule_ends_at_the_paper_metric():

@@ -19,14 +19,24 @@ length is L, is longer than the bulk by √g_xx(0)/√g_xx(y_far) ≈ 12.3. With
 ends instead the rows would shorten freely and the sheet would coil in its
 plane (a fan wound 1.5 times round) rather than ripple; that is not the figure.
 
-How it is relaxed. Starting flat at the full metric crushes the edge 12-fold
-in x at once, and it crumples at the lattice scale. The metric is ramped
-instead, the far side kept at rest and the edge at rest length L throughout:
-stage k = 1..``stages`` has √g_s = (1 − s) + s(0.7e^(−y/12) + 0.3e^(−y/36)) with
-period λ_s = L √g_s(y_far), the edge-to-bulk ratio 1/√g_s(y_far) rising
-geometrically to 12.3 (s = 1 is the paper's metric). On entering a stage the
-positions are scaled in x with the period. Each stage is relaxed with FIRE
-for ``stage_steps``, the last (s = 1) until fmax or ``final_steps``.
+How it is started. Starting flat at the full metric crushes the edge 12-fold
+in x at once, and it crumples at the lattice scale. Two starts avoid that:
+
+* ``start="waves"`` (the default): every row is laid at its rest length on
+  a curve of bounded curvature (:func:`aseleaf.lattice.wave_positions`), each
+  term A e^(−y/ℓ) of the metric folded into its own generation of waves with
+  weight A e^(−y/ℓ): ``waves`` = (m for the fast term ℓ = 12, m for the slow
+  term ℓ = 36) waves per period, then FIRE relaxes at the paper's metric
+  until fmax or ``final_steps``.
+* ``start="ramp"``: the metric is ramped, the far side kept at rest and the
+  edge at rest length L throughout: stage k = 1..``stages`` has
+  √g_s = (1 − s) + s(0.7e^(−y/12) + 0.3e^(−y/36)) with period
+  λ_s = L √g_s(y_far), the edge-to-bulk ratio 1/√g_s(y_far) rising
+  geometrically to 12.3 (s = 1 is the paper's metric); on entering a stage
+  the positions are scaled in x with the period; FIRE relaxes each stage for
+  ``stage_steps``, the last until fmax or ``final_steps``. The waves that
+  form in the first stage are kept, squeezed, through all the others, so
+  this start ends with one generation.
 
 Runs are resumable: every ``chunk`` steps the last frame goes to
 ``Membrane_setup.traj`` (``info``: step, stage, s) and the progress to
@@ -47,11 +57,12 @@ import numpy as np
 from .. import mesh, plots
 from ..errors import InputError
 from ..io import atomic_path, write_json_atomic
-from ..lattice import LAYER_SHIFT, ROW
+from ..lattice import LAYER_SHIFT, ROW, wave_positions
 from ..metric import Exponentials
 
 LABEL = "Membrane_setup"
 TERMS = ((0.7, 12.0), (0.3, 36.0))
+STARTS = ("waves", "ramp")
 
 
 @dataclass(frozen=True)
@@ -68,10 +79,30 @@ class Setup:
     fmax: float = 1e-3
     noise: float = 0.01
     seed: int = 0
+    start: str = "waves"
+    waves: tuple[int, ...] = (9, 3)  # per term of TERMS: the fast (ℓ = 12) and slow (ℓ = 36)
+
+    def __post_init__(self):
+        if self.start not in STARTS:
+            raise InputError(f"start must be one of {', '.join(map(repr, STARTS))}, "
+                             f"not {self.start!r}")
+        if len(self.waves) != len(TERMS) or any(int(m) < 1 for m in self.waves):
+            raise InputError(f"waves must give {len(TERMS)} wave numbers ≥ 1 (one per term "
+                             f"of the metric), not {self.waves!r}")
 
     def metric(self, s: float = 1.0) -> Exponentials:
         """√g_s = (1 − s) + s(0.7e^(−y/12ℓ) + 0.3e^(−y/36ℓ)), ℓ = ``scale``."""
         return Exponentials([(A * s, ell * self.scale) for A, ell in TERMS], offset=1.0 - s)
+
+    @property
+    def first_stage(self) -> int:
+        """The stage a run starts in: 1 for the ramp, the last (the paper's metric) for waves."""
+        return 1 if self.start == "ramp" else self.stages
+
+    def wave_modes(self) -> list[tuple[int, float, float]]:
+        """(m, A, ℓ) for :func:`aseleaf.lattice.wave_positions`: one generation per term."""
+        return [(int(m), A, ell * self.scale) for m, (A, ell) in zip(self.waves, TERMS,
+                                                                       strict=True)]
 
     @property
     def y_far(self) -> float:
@@ -104,7 +135,7 @@ class Setup:
 FULL = Setup()
 #: quick: a sheet a fifth as long and a third as wide, decay lengths scaled with the width
 QUICK = Setup(nx=120, ny=20, scale=1 / 3, stages=6, stage_steps=250, final_steps=1500,
-              chunk=1000)
+              chunk=1000, waves=(3, 1))
 
 
 def _write_frame(atoms, path: Path) -> None:
@@ -135,12 +166,14 @@ def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     traj, state_path = out / f"{LABEL}.traj", out / f"{LABEL}.json"
-    state: dict[str, Any] = {"setup": asdict(setup), "stage": 1, "stage_steps": 0,
+    as_json = json.loads(json.dumps(asdict(setup)))  # tuples as lists, as a state file has them
+    state: dict[str, Any] = {"setup": as_json, "stage": setup.first_stage,
+                             "stage_steps": 0,
                              "steps": 0, "wall_s": 0.0, "done": False, "history": [],
                              "log": []}
     if state_path.is_file() and traj.is_file():
         old = json.loads(state_path.read_text())
-        if old.get("setup") != asdict(setup):
+        if old.get("setup") != as_json:
             raise InputError(f"{str(state_path)!r} holds a run of another setup "
                              f"({old.get('setup')}); use another --out folder or remove "
                              f"{state_path.name} and {traj.name}")
@@ -148,9 +181,14 @@ def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str,
         state["resumed"] = True
         atoms = aseleaf.load(traj)
     else:
-        s, period = setup.stage(1)
+        s, period = setup.stage(setup.first_stage)
         atoms = aseleaf.strip(setup.nx, setup.ny, setup.metric(s), period=period,
                               origin="edge", noise=setup.noise, seed=setup.seed)
+        if setup.start == "waves":
+            noise_i = atoms.positions[:, 2] - atoms.arrays["material"][:, 2]
+            atoms.positions = wave_positions(atoms.calc.lattice, setup.wave_modes(),
+                                             seed=setup.seed)
+            atoms.positions[:, 2] += noise_i
     log = out / f".{LABEL}.chunk.log"
     while not state["done"]:
         k = state["stage"]
@@ -277,7 +315,8 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     return {
         "figure": LABEL, "nx": setup.nx, "ny": setup.ny, "n_atoms": len(atoms),
         "period": setup.period, "sqrt_gxx_edge": 1.0, "sqrt_gxx_far": setup.sqrt_gxx_far,
-        "edge_to_bulk": setup.ratio, "optimizer": "FIRE", "stages": setup.stages,
+        "edge_to_bulk": setup.ratio, "start": setup.start, "wave_numbers": list(setup.waves),
+        "optimizer": "FIRE", "stages": setup.stages if setup.start == "ramp" else 1,
         "steps": steps, "energy": float(atoms.get_potential_energy()),
         "fmax": float(np.sqrt((forces**2).sum(axis=1)).max()),
         "converged": bool(state.get("converged", False)), "wall_s": state["wall_s"],

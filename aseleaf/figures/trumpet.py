@@ -2,8 +2,10 @@
 
 (a) √g_xx = 1/(1 + 2πy/300), R∞ = 300/2π (nx = 300): bound 1, the rim
 splays out into a plane and does not ripple. (b) √g_xx = 1/(1 + y/2), same
-R∞: bound 23.9, the rim ripples. Each panel starts on the cylinder of
-radius R∞ with seeded noise and relaxes through :func:`aseleaf.flower.buckle`
+R∞: bound 23.9, the rim ripples. Each panel starts on the tapered surface of
+revolution nearest its metric (:func:`aseleaf.lattice.taper_profile`: rows at
+radius R∞√g_xx(y) where a unit-speed meridian allows, compressed where it does
+not) with seeded noise, and relaxes through :func:`aseleaf.flower.buckle`
 (FIRE, then LBFGS). ``quick`` keeps both metrics' character on nx = 96
 (R∞ = 15.3): (a) k = 2π/96, bound 1; (b) k = 1/2, bound 7.6.
 """
@@ -16,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .. import mesh
 
 #: sizes and stopping rules (measured: see examples/trumpet.py). Each panel relaxes through
 #: its stages (optimizer, fmax, steps); the panel's state is the end of the second stage
@@ -48,7 +52,8 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
     from aseleaf import flower
     from aseleaf.metric import Inverse
 
-    atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=SEED)
+    atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=SEED,
+                             start="taper")
     stages = sizes["stages"][name]
     panel_traj = out / f"trumpet_{name}.traj"
     with tempfile.TemporaryDirectory(prefix="trumpet-") as tmp:
@@ -153,16 +158,6 @@ def draw(atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
     return paths
 
 
-def _mesh(atoms, path: Path) -> Path | None:
-    """A GLB mesh through aseleaf.mesh when that module exists."""
-    try:
-        from aseleaf import mesh
-    except ImportError:
-        return None
-    mesh.surface(atoms).export(path)
-    return path
-
-
 def make(out: Path, quick: bool = False) -> dict[str, Any]:
     """Both panels of Fig. `trumpet` into ``out``: trajectories, pictures, meshes, summary.json."""
     out = Path(out)
@@ -179,9 +174,7 @@ def make(out: Path, quick: bool = False) -> dict[str, Any]:
         files = [Path(t) for t in s["trajectories"]]
         files += draw(atoms, s, out / f"trumpet_{name}",
                       f"{titles[name]}, R∞ = {s['R_inf']:.3g}, {nx}×{s['ny']}×2")
-        glb = _mesh(atoms, out / f"trumpet_{name}.glb")
-        if glb is not None:
-            files.append(glb)
+        files.append(mesh.export(atoms, out / f"trumpet_{name}.glb"))
         summary[name] = s
         summary["files"] += [str(f) for f in files]
     path = out / "summary.json"

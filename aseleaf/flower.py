@@ -528,7 +528,7 @@ class Buckling:
     ``stages`` holds each stage's :class:`~aseleaf.relax.RelaxResult` fields
     plus the rim at its end (ripples, dominant_mode, amplitude, rim_radius,
     height_ptp). ``history`` has one row per recorded frame: step (counted
-    over all stages), stage index, optimizer, energy, ripples, amplitude
+    over all stages), stage index, optimizer, energy, fmax, ripples, amplitude
     (max |rim signal|, units of a), rim_radius. ``onset_step`` is the first recorded step
     with ripples and an amplitude of at least ``onset_amplitude`` (None if
     never), ``onset_ripples`` the count there: the waves the instability
@@ -606,6 +606,7 @@ def buckle(atoms: Atoms, stages=STAGES, trajectories=None, every: int = 100,
                 row = _rim_row(scratch, a)
                 history.append({"step": offset + m, "stage": k, "optimizer": name,
                                 "energy": float(frame.get_potential_energy()),
+                                "fmax": float(np.linalg.norm(frame.get_forces(), axis=1).max()),
                                 "ripples": row["ripples"], "amplitude": row["amplitude"],
                                 "rim_radius": row["rim_radius"]})
             offset += r.steps

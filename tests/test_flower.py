@@ -259,3 +259,15 @@ def test_taper_start_rejects_strips_and_unknown_starts():
     at = aseleaf.strip(12, 3, "1", period=12)
     with pytest.raises(InputError, match="for cylinders"):
         taper_positions(at.calc.lattice)
+
+
+def test_buckle_history_follows_the_relaxation():
+    """Frames every 100 steps across both stages; the last row is the end state."""
+    at = aseleaf.cylinder(48, 8, M.Inverse(0.4), noise=1e-2, start="taper")
+    b = F.buckle(at, stages=(("FIRE", 1e-3, 300), ("LBFGS", 1e-3, 200)), every=100)
+    steps = [h["step"] for h in b.history]
+    assert steps[0] == 0 and np.all(np.diff(steps) > 0) and steps[-1] == b.steps
+    assert b.history[-1]["fmax"] == pytest.approx(b.stages[-1]["fmax"], rel=1e-9)
+    assert b.history[-1]["energy"] == pytest.approx(b.stages[-1]["energy"], rel=1e-12)
+    assert b.history[-1]["ripples"] == b.stages[-1]["ripples"] == F.ripples(at)
+    assert b.history[0]["fmax"] > b.history[-1]["fmax"]

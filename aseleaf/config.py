@@ -113,6 +113,9 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
     errors += _relax_problems(relax)
     if relax["free_period"] and sheet.get("period") is None:
         errors.append("relax.free_period = true needs sheet.period (an x-periodic strip)")
+    if relax["initial"] == "taper" and sheet.get("geometry") != "cylinder":
+        errors.append("relax.initial = \"taper\" is a start for cylinders; this sheet is a "
+                      f"{sheet.get('geometry')!r}")
 
     metric = data.get("metric")
     if metric is None:

@@ -25,7 +25,7 @@ __all__ = ["OPTIMIZERS", "RelaxResult", "RelaxDiverged", "relax", "initial_posit
 OPTIMIZERS = ("FIRE", "FIRE2", "LBFGS", "PreconLBFGS", "BFGS")
 #: BFGS keeps a dense 3N×3N Hessian; above this many atoms it is refused.
 BFGS_MAX_ATOMS = 3000
-INITIALS = ("current", "flat", "analytic")
+INITIALS = ("current", "flat", "analytic", "taper")
 
 
 @dataclass
@@ -75,10 +75,12 @@ def initial_positions(atoms: Atoms, initial: str | Atoms | Path, seed: int | Non
 
     ``initial`` is ``"current"`` (as given), ``"flat"`` (flat, compressed into
     the period, seeded z-noise of amplitude ``noise``·a), ``"analytic"`` (the
-    oscillating solution Eq. `vectors` of Sec. VIII for a linear metric), an
-    Atoms, or a trajectory path (its last frame).
+    oscillating solution Eq. `vectors` of Sec. VIII for a linear metric),
+    ``"taper"`` (a cylinder on the surface of revolution nearest its metric,
+    :func:`aseleaf.lattice.taper_positions`), an Atoms, or a trajectory path
+    (its last frame).
     """
-    from .lattice import SheetSpec, flat_positions
+    from .lattice import SheetSpec, flat_positions, taper_positions
 
     if isinstance(initial, str) and initial in INITIALS:
         cell = atoms.cell.array.copy()
@@ -88,6 +90,8 @@ def initial_positions(atoms: Atoms, initial: str | Atoms | Path, seed: int | Non
             from .analytic import sheet_start
 
             return sheet_start(atoms), cell, "analytic"
+        if initial == "taper":
+            return taper_positions(atoms.calc.lattice, noise=noise, seed=seed), cell, "taper"
         spec = _with_period(SheetSpec(**atoms.calc.parameters["sheet"]), atoms)
         return (flat_positions(spec, atoms.calc.lattice.material_i3, noise=noise, seed=seed),
                 cell, "flat")

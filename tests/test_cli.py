@@ -73,6 +73,7 @@ BAD_CONFIGS = [
     ("[sheet\nnx = 10\n", "is not valid TOML"),
     ("[metric]\nsqrt_gxx = '1'\n[relax]\noptimizer = 'BFGS'\nfree_period = true\n",
      "free_period = true needs sheet.period"),
+    ("[metric]\nsqrt_gxx = '1'\n[relax]\ninitial = 'taper'\n", "a start for cylinders"),
 ]
 
 

@@ -101,3 +101,16 @@ def test_strip_comparison_direct_minimisation_from_the_analytic_shape():
     assert r.converged
     assert r.energy == pytest.approx(1.3054, abs=2e-3)
     assert r.energy < 1.3557 < 1.377
+
+
+def test_relax_from_the_taper_start_of_a_cylinder():
+    """initial="taper" rebuilds the tapered start; below the bound it is nearly relaxed."""
+    from aseleaf.metric import Inverse
+
+    at = aseleaf.cylinder(60, 8, Inverse(0.5 * 2 * math.pi / 60), noise=0)
+    e_cylinder = at.get_potential_energy()
+    r = aseleaf.relax(at, fmax=1e-3, steps=3000, initial="taper", progress=False)
+    assert r.initial == "taper" and r.converged
+    taper = aseleaf.cylinder(60, 8, Inverse(0.5 * 2 * math.pi / 60), noise=0, start="taper")
+    assert taper.get_potential_energy() < 0.05 * e_cylinder
+    assert r.energy <= taper.get_potential_energy()

@@ -257,13 +257,21 @@ def surface(atoms: Atoms, closed: bool = False, color_by: str | np.ndarray | Non
     return mesh
 
 
+#: a rotation by −90° about x: the Atoms' z-up frame to glTF's y-up one, (x, y, z) → (x, z, −y)
+Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0],
+                         [0.0, 0.0, 0.0, 1.0]])
+
+
 def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = False,
            color_by: str | np.ndarray | None = "energy", vmin: float | None = None,
            vmax: float | None = None, cmap: str = "viridis", index: int = -1) -> Path:
     """Write the mesh of a trajectory frame (``index``, default the last) or of Atoms.
 
     The format follows the suffix of ``out_path``: .glb, .ply, .stl or .obj
-    (STL carries no colours). The file is written to a temporary file beside
+    (STL carries no colours). glTF is y-up, so a .glb is written with the
+    sheet's z (its height) along +y, (x, y, z) → (x, z, −y), as Blender's glTF
+    exporter does (:data:`Z_UP_TO_Y_UP`); the other formats keep the
+    coordinates of the Atoms. The file is written to a temporary file beside
     it and renamed into place. Returns the path written.
     """
     from .io import atomic_path, load
@@ -276,6 +284,8 @@ def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = Fals
                          f"{', '.join(FORMATS)}")
     atoms = source if isinstance(source, Atoms) else load(source, index)
     mesh = surface(atoms, closed=closed, color_by=color_by, vmin=vmin, vmax=vmax, cmap=cmap)
+    if suffix == ".glb":
+        mesh.apply_transform(Z_UP_TO_Y_UP)
     with atomic_path(out_path) as tmp:
         data = mesh.export(file_type=FORMATS[suffix])
         tmp.write_bytes(data if isinstance(data, bytes) else data.encode())

@@ -151,8 +151,12 @@ def test_each_format_round_trips(tmp_path, suffix, closed):
     assert (len(back.vertices), len(back.faces)) == ((2 * nv, 2 * nf + 2 * ne) if closed
                                                       else (nv, nf))
     assert back.is_winding_consistent and back.is_watertight == closed
+    if suffix == ".glb":  # glTF is y-up: height along +y
+        ref.apply_transform(mesh.Z_UP_TO_Y_UP)
     np.testing.assert_allclose(np.sort(back.vertices, axis=0), np.sort(ref.vertices, axis=0),
                                atol=1e-5)
+    if closed:  # outward normals survive the rotation and the round trip
+        assert back.volume == pytest.approx(ref.volume, rel=1e-6) and back.volume > 0
     assert back.area == pytest.approx(ref.area, rel=1e-6)
     if suffix != ".stl":  # STL has no colours
         assert back.visual.kind == "vertex"
@@ -168,8 +172,9 @@ def test_export_from_a_trajectory(tmp_path):
     out = mesh.export(tmp_path / "leaf.traj", tmp_path / "leaf.glb")
     back = trimesh.load(out, force="mesh")
     assert len(back.vertices) == 4 * 13
+    x, y, z = mesh.vertices(at).T
     np.testing.assert_allclose(np.sort(back.vertices, axis=0),
-                               np.sort(mesh.vertices(at), axis=0), atol=1e-5)
+                               np.sort(np.column_stack([x, z, -y]), axis=0), atol=1e-5)
 
 
 def test_bad_suffix_is_refused_before_writing(tmp_path):

@@ -24,7 +24,7 @@ from .. import mesh
 #: sizes and stopping rules (measured: see examples/trumpet.py). Each panel relaxes through
 #: its stages (optimizer, fmax, steps); the panel's state is the end of the second stage
 #: (fmax 1e-3 reached by FIRE, or finished by LBFGS), the third is the "deep" relaxation.
-FULL = {"nx": 300, "ny": {"a": 40, "b": 20}, "k_b": 0.5, "every": 400,
+FULL = {"nx": 300, "ny": {"a": 40, "b": 40}, "k_b": 0.5, "every": 400,
         "stages": {"a": (("FIRE", 1e-3, 3000), ("LBFGS", 1e-3, 20_000), ("LBFGS", 1e-4, 10_000)),
                    "b": (("FIRE", 1e-3, 40_000), ("LBFGS", 1e-3, 20_000),
                          ("LBFGS", 1e-4, 10_000))}}

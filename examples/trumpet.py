@@ -1,13 +1,16 @@
 """Fig. `trumpet`: cylinders at and far above the Gauss–Bonnet bound (Sec. II, Eq. `G-B6`).
 
     python examples/trumpet.py --out DIR [--quick] [--ny-scan a:10,20,40 b:10,20,30]
+                               [--seeds N] [--layers L]
 
 Builds both panels with :func:`aseleaf.figures.trumpet.make` (trajectories,
-PNG/PDF pictures, GLB meshes when :mod:`aseleaf.mesh` is there,
+PNG/PDF pictures, GLB meshes,
 ``summary.json``) and prints what they measured. ``--ny-scan`` also relaxes
 a panel at several axial lengths (rows ny) through the panel's own stages
 but without the deep one, to choose the length at which the result stops
-changing; it writes ``ny_scan.csv``.
+changing, from ``--seeds`` noise seeds each (the relaxed count depends on the
+seed) and with ``--layers`` layers; it writes ``ny_scan.csv`` and prints the
+mean, spread and range of the counts at each length.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ import json
 import math
 import time
 from pathlib import Path
+
+import numpy as np
 
 from aseleaf.figures import trumpet
 
@@ -46,20 +51,21 @@ def describe(name: str, s: dict) -> str:
     return "\n".join(lines)
 
 
-def ny_scan(out: Path, quick: bool, spec: list[str]) -> None:
+def ny_scan(out: Path, quick: bool, spec: list[str], seeds: int = 1, layers: int = 2) -> None:
     sizes = trumpet.QUICK if quick else trumpet.FULL
     nx = sizes["nx"]
     ks = {"a": 2 * math.pi / nx, "b": sizes["k_b"]}
     rows = []
     for item in spec:
         name, nys = item.split(":")
-        for ny in (int(v) for v in nys.split(",")):
+        for ny, seed in ((int(v), sd) for v in nys.split(",") for sd in range(seeds)):
             scan = dict(sizes, stages={name: sizes["stages"][name][:trumpet.PANEL_STAGE + 1]})
-            sub = out / f"ny_scan_{name}{ny}"
+            sub = out / f"ny_scan_{name}{ny}_L{layers}_s{seed}"
             sub.mkdir(parents=True, exist_ok=True)
             t0 = time.perf_counter()
-            _, s = trumpet.run_panel(name, nx, ny, ks[name], sub, scan)
-            row = {"panel": name, "nx": nx, "ny": ny, "bound": s["bound"],
+            _, s = trumpet.run_panel(name, nx, ny, ks[name], sub, scan, layers=layers, seed=seed)
+            row = {"panel": name, "nx": nx, "ny": ny, "layers": layers, "seed": seed,
+                   "bound": s["bound"],
                    "ripples": s["ripples"], "dominant_mode": s["dominant_mode"],
                    "onset_ripples": s["onset_ripples"], "amplitude": s["amplitude"],
                    "energy": s["energy"], "steps": s["steps"], "fmax": s["fmax"],
@@ -74,6 +80,11 @@ def ny_scan(out: Path, quick: bool, spec: list[str]) -> None:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
+    for key in sorted({(r["panel"], r["ny"]) for r in rows}):
+        n = np.array([r["ripples"] for r in rows if (r["panel"], r["ny"]) == key])
+        print(f"({key[0]}) ny = {key[1]:3d}, {layers} layers: ripples {n.mean():.1f} ± "
+              f"{n.std(ddof=1) if len(n) > 1 else 0.0:.1f} (range {n.min()}–{n.max()}, "
+              f"{len(n)} seeds)")
 
 
 def main() -> None:
@@ -82,10 +93,14 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="nx = 96, under a minute")
     ap.add_argument("--ny-scan", nargs="*", default=None, metavar="PANEL:NY,NY",
                     help="e.g. a:10,20,40 b:10,20,30 (skips the figure)")
+    ap.add_argument("--seeds", type=int, default=1, help="noise seeds per length (scan)")
+    ap.add_argument("--layers", type=int, default=2, help="layers of the sheet (scan)")
     args = ap.parse_args()
+    if args.seeds < 1 or args.layers < 2:
+        ap.error(f"need --seeds ≥ 1 and --layers ≥ 2, got {args.seeds} and {args.layers}")
     args.out.mkdir(parents=True, exist_ok=True)
     if args.ny_scan is not None:
-        ny_scan(args.out, args.quick, args.ny_scan)
+        ny_scan(args.out, args.quick, args.ny_scan, seeds=args.seeds, layers=args.layers)
         return
     t0 = time.perf_counter()
     s = trumpet.make(args.out, quick=args.quick)

@@ -37,7 +37,7 @@ PANEL_STAGE = 1  # the stage whose end is the panel's picture and trumpet_<name>
 
 
 def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str, Any],
-              layers: int = 2) -> tuple[Any, dict[str, Any]]:
+              layers: int = 2, seed: int = SEED) -> tuple[Any, dict[str, Any]]:
     """Build, relax and measure one panel; writes trumpet_<name>.traj and trumpet_<name>_deep.traj.
 
     Returns the Atoms at the panel's state (the end of stage :data:`PANEL_STAGE`)
@@ -52,7 +52,7 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
     from aseleaf import flower
     from aseleaf.metric import Inverse
 
-    atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=SEED,
+    atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=seed,
                              start="taper")
     stages = sizes["stages"][name]
     panel_traj = out / f"trumpet_{name}.traj"
@@ -71,7 +71,7 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
     st = run.stages[PANEL_STAGE]
     summary = {
         "trajectories": [str(panel_traj)] + [str(t) for t in trajs[PANEL_STAGE + 1:]],
-        "nx": nx, "ny": ny, "layers": layers, "n_atoms": len(atoms), "k": k,
+        "nx": nx, "ny": ny, "layers": layers, "n_atoms": len(atoms), "k": k, "seed": seed,
         "R_inf": d["R_inf"], "bound": d["bound"], "bound_mid": d["bound_mid"],
         "ripples": d["ripples"], "dominant_mode": d["dominant_mode"],
         "amplitude": d["amplitude"], "onset_step": run.onset_step,

@@ -33,7 +33,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from aseleaf.figures import membrane_setup as ms  # noqa: E402
 
-WAVES = ["9,9", "9,3", "6,6", "6,2", "3,1", "2,1", "1,1"]
+# one wave per period (m = 1) cannot take up the edge's 12-fold excess without loops many
+# periods high: a 2,1 start began at E ≈ 1e6 and was still at 2e5 after 8,000 FIRE steps
+WAVES = ["9,9", "9,3", "6,6", "6,2", "4,2"]
 QUICK_WAVES = ["3,1", "2,1"]
 FIELDS = ["name", "start", "m_fast", "m_slow", "energy", "fmax", "converged", "steps", "wall_s",
           "edge_mode", "mid_mode", "edge_rms", "mid_rms"]
@@ -78,7 +80,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("membrane-generations"))
     ap.add_argument("--quick", action="store_true", help="the 120 × 20 sheet, two starts")
-    ap.add_argument("--waves", nargs="*", help="m_fast,m_slow pairs (default: a set of 7)")
+    ap.add_argument("--waves", nargs="*", help="m_fast,m_slow pairs (default: a set of 5)")
     ap.add_argument("--no-ramp", action="store_true", help="skip the ramped start")
     ap.add_argument("--png", type=Path, help="also write the plot here")
     ap.add_argument("--csv", type=Path, help="also write the table here")

@@ -9,8 +9,8 @@ with every row at its rest length (:func:`aseleaf.lattice.wave_positions`),
 the fast term 0.7e^(−y/12) of the metric folded into m_fast waves per period
 and the slow term 0.3e^(−y/36) into m_slow (one generation per term; m_fast =
 m_slow is one generation), relaxes it with FIRE at the paper's metric to fmax
-1e-3, and records the energy and the waves it ends with: the strongest height
-mode at the edge (y ≈ 0) and deep in the sheet (y ≈ w/2). The ramped start
+1e-3, and records the energy and the waves it ends with: the two strongest
+height modes at the edge (y ≈ 0) and at mid-width (y ≈ w/2). The ramped start
 (``start="ramp"``, the metric grown in 24 stages) is run too, for comparison.
 
 Each run lives in DIR/<name>/ and is resumable; finished runs are read back,
@@ -38,18 +38,19 @@ from aseleaf.figures import membrane_setup as ms  # noqa: E402
 WAVES = ["9,9", "9,3", "6,6", "6,2", "4,2"]
 QUICK_WAVES = ["3,1", "2,1"]
 FIELDS = ["name", "start", "m_fast", "m_slow", "energy", "fmax", "converged", "steps", "wall_s",
-          "edge_mode", "mid_mode", "edge_rms", "mid_rms"]
+          "edge_modes", "mid_modes", "edge_rms", "mid_rms"]
 
 
 def run(out: Path, setup: ms.Setup, name: str) -> dict:
     """Relax one start (resuming its folder) and summarise it."""
     atoms, state = ms.run(out / name, setup)
-    edge, mid = ms.waves(atoms, rows=(0, setup.ny // 2), top=1)
+    edge, mid = ms.waves(atoms, rows=(0, setup.ny // 2), top=2)
     return {"name": name, "start": setup.start, "m_fast": setup.waves[0],
             "m_slow": setup.waves[1], "energy": float(atoms.get_potential_energy()),
             "fmax": state["history"][-1]["fmax"], "converged": bool(state.get("converged")),
-            "steps": state["steps"], "wall_s": state["wall_s"], "edge_mode": edge["modes"][0],
-            "mid_mode": mid["modes"][0], "edge_rms": edge["rms_height"],
+            "steps": state["steps"], "wall_s": state["wall_s"],
+            "edge_modes": " ".join(map(str, edge["modes"])),
+            "mid_modes": " ".join(map(str, mid["modes"])), "edge_rms": edge["rms_height"],
             "mid_rms": mid["rms_height"]}
 
 
@@ -64,12 +65,12 @@ def plot(rows: list[dict], path: Path) -> None:
             ax.axhline(float(r["energy"]), color="C3", ls="--", lw=1,
                        label=f"ramped metric (24 stages): {float(r['energy']):.1f}")
     for i, r in enumerate(waves):
-        ax.annotate(f"{r['edge_mode']}|{r['mid_mode']}", (i, float(r["energy"])),
+        ax.annotate(f"{r['edge_modes']} | {r['mid_modes']}", (i, float(r["energy"])),
                     ha="center", va="bottom", fontsize=7)
     ax.set(xlabel="start: waves per period of the fast / slow term",
            ylabel=r"relaxed energy / $\mathcal{K}a^3$",
            title="Fig. Membrane_setup: energy of the relaxed sheet by start\n"
-                 "(labels: strongest mode at the edge | at mid-width after relaxation)")
+                 "(labels: two strongest modes at the edge | at mid-width, relaxed)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -127,6 +127,15 @@ def test_paper_membrane_setup_quick(tmp_path):
     assert summary["steps"] > 0 and np.isfinite(summary["energy"])
     assert summary["edge_to_bulk"] == pytest.approx(summary["sqrt_gxx_edge"]
                                                     / summary["sqrt_gxx_far"])
+    # two generations: the slow term's wave spans the sheet, the fast term's hugs the edge
+    m_fast, m_slow = summary["wave_numbers"]
+    at = aseleaf.load(tmp_path / "Membrane_setup.traj")
+    nx, ny = summary["nx"], summary["ny"]
+    z_ji = at.positions[:, 2].reshape(2, ny, nx).mean(axis=0)
+    amp_jm = np.abs(np.fft.rfft(z_ji - z_ji.mean(axis=1, keepdims=True), axis=1)) * 2 / nx
+    edge, mid = amp_jm[0], amp_jm[ny // 2]
+    assert edge[m_fast] > 1.0 and edge[m_fast] > 5 * mid[m_fast]
+    assert mid[m_slow] > 1.0 and mid[m_slow] > 0.5 * edge[m_slow]
 
 
 @pytest.mark.parametrize("start, stages", [("ramp", [1, 1, 2, 2, 2, 2]), ("waves", [2] * 4)])
@@ -169,12 +178,12 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
 
 
 def test_membrane_setup_wave_start_folds_each_term_into_its_generation():
-    """The default start: rows at rest length, m = 9 waves at the edge, 3 deep in the sheet."""
+    """The default start: rows at rest length, m = 6 waves at the edge, 2 deep in the sheet."""
     from aseleaf.figures import membrane_setup as ms
 
     setup = ms.FULL
     assert setup.start == "waves" and setup.first_stage == setup.stages
-    assert setup.wave_modes() == [(9, 0.7, 12.0), (3, 0.3, 36.0)]
+    assert setup.wave_modes() == [(6, 0.7, 12.0), (2, 0.3, 36.0)]
     with pytest.raises(InputError, match="start must be"):
         ms.Setup(start="crumple")
     with pytest.raises(InputError, match="wave numbers"):

@@ -80,7 +80,9 @@ class Setup:
     noise: float = 0.01
     seed: int = 0
     start: str = "waves"
-    waves: tuple[int, ...] = (9, 3)  # per term of TERMS: the fast (ℓ = 12) and slow (ℓ = 36)
+    # waves per period for each term of TERMS, the fast (ℓ = 12) and the slow (ℓ = 36): of the
+    # starts tried by examples/membrane_generations.py, 6/2 relaxes to the lowest energy
+    waves: tuple[int, ...] = (6, 2)
 
     def __post_init__(self):
         if self.start not in STARTS:

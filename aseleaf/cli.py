@@ -244,7 +244,8 @@ def cmd_paper(args) -> int:
     summary = paper.make(args.name, args.out, quick=args.quick)
     from .io import write_json_atomic
 
-    write_json_atomic(Path(args.out) / f"{args.name}.json", summary)
+    # not NAME.json: a resumable figure keeps its run state there (Membrane_setup.json)
+    write_json_atomic(Path(args.out) / f"{args.name}_summary.json", summary)
     for f in summary.get("files", []):
         print(f)
     return 0

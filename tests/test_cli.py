@@ -141,3 +141,21 @@ def test_cli_subprocess_prints_no_traceback(tmp_path):
                         str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("aseleaf: error:")
+
+
+def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch):
+    """`aseleaf paper Membrane_setup` twice: the second run resumes from the saved state."""
+    from aseleaf.figures import membrane_setup as ms
+
+    tiny = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
+                    chunk=20, waves=(2, 1))
+    monkeypatch.setattr(ms, "QUICK", tiny)
+    args = ["paper", "Membrane_setup", "--quick", "--out", str(tmp_path)]
+    assert main(args) == 0
+    state = json.loads((tmp_path / "Membrane_setup.json").read_text())
+    assert state["done"] and state["history"]
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "Membrane_setup_summary.json").read_text())
+    assert summary["resumed"] and summary["steps"] == state["steps"]
+    assert json.loads((tmp_path / "Membrane_setup.json").read_text()) == state  # untouched
+    capsys.readouterr()

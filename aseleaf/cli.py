@@ -93,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"aseleaf: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
               file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM during a multi-stage job
+        print(f"aseleaf: stopped{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def cmd_relax(args) -> int:

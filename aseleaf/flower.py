@@ -597,6 +597,8 @@ def buckle(atoms: Atoms, stages=STAGES, trajectories=None, every: int = 100,
             path = Path(tmp) / f"stage{k}.traj" if trajectories is None else Path(trajectories[k])
             r = relax(atoms, fmax=f, steps=n, optimizer=name, trajectory=path,
                       traj_interval=every, progress=False)
+            if r.interrupted:  # SIGINT/SIGTERM: do not go on to the next stage
+                raise KeyboardInterrupt(f"stopped in stage {k} ({name}) at step {r.steps}")
             marks = list(range(0, r.steps + 1, every))
             if marks[-1] != r.steps:
                 marks.append(r.steps)

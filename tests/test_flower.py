@@ -271,3 +271,16 @@ def test_buckle_history_follows_the_relaxation():
     assert b.history[-1]["energy"] == pytest.approx(b.stages[-1]["energy"], rel=1e-12)
     assert b.history[-1]["ripples"] == b.stages[-1]["ripples"] == F.ripples(at)
     assert b.history[0]["fmax"] > b.history[-1]["fmax"]
+
+
+def test_buckle_stops_on_a_signal(monkeypatch):
+    import dataclasses
+    import sys
+
+    R = sys.modules["aseleaf.relax"]  # the module: aseleaf.relax is also the function
+    real_relax = R.relax
+    monkeypatch.setattr(R, "relax", lambda *a, **k: dataclasses.replace(real_relax(*a, **k),
+                                                                         interrupted=True))
+    at = aseleaf.cylinder(24, 4, M.Inverse(0.2), noise=1e-2, start="taper")
+    with pytest.raises(KeyboardInterrupt, match="stage 0"):
+        F.buckle(at, stages=(("FIRE", 1e-3, 20), ("LBFGS", 1e-3, 20)), every=10)

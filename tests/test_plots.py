@@ -210,3 +210,28 @@ def test_membrane_setup_schedule_ends_at_the_paper_metric():
         assert period == pytest.approx(full.nx * mk.sqrt_gxx(full.y_far))
     ratios = [full.nx / full.stage(k)[1] for k in range(1, full.stages + 1)]
     assert np.all(np.diff(ratios) > 0) and ratios[-1] == pytest.approx(full.ratio)
+
+
+def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
+    """A relax stopped by SIGINT/SIGTERM (result.interrupted) ends the run, state saved."""
+    import dataclasses
+
+    from aseleaf.figures import membrane_setup as ms
+
+    setup = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
+                     chunk=10, fmax=1e-9, start="ramp", waves=(2, 1))
+    real_relax = aseleaf.relax
+    calls = {"n": 0}
+
+    def signalled_relax(*args, **kwargs):
+        calls["n"] += 1
+        r = real_relax(*args, **kwargs)
+        return dataclasses.replace(r, interrupted=True) if calls["n"] == 2 else r
+
+    monkeypatch.setattr(aseleaf, "relax", signalled_relax)
+    with pytest.raises(KeyboardInterrupt, match="saved at step 20"):
+        ms.run(tmp_path, setup)
+    assert calls["n"] == 2  # no third chunk after the signal
+    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    _, state = ms.run(tmp_path, setup)
+    assert state["done"] and state["steps"] == 60

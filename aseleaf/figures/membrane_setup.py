@@ -222,6 +222,8 @@ def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str,
         atoms.info.update(step=state["steps"], stage=k, s=s)
         _write_frame(atoms, traj)
         write_json_atomic(state_path, state)
+        if r.interrupted:  # SIGINT/SIGTERM: the state is saved, stop here
+            raise KeyboardInterrupt(f"saved at step {state['steps']}; run again to resume")
     return aseleaf.load(traj), state
 
 

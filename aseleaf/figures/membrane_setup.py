@@ -24,10 +24,11 @@ in x at once, and it crumples at the lattice scale. Two starts avoid that:
 
 * ``start="waves"`` (the default): every row is laid at its rest length on
   a curve of bounded curvature (:func:`aseleaf.lattice.wave_positions`), each
-  term A e^(−y/ℓ) of the metric folded into its own generation of waves with
-  weight A e^(−y/ℓ): ``waves`` = (m for the fast term ℓ = 12, m for the slow
-  term ℓ = 36) waves per period, then FIRE relaxes at the paper's metric
-  until fmax or ``final_steps``.
+  term A e^(−y/ℓ) of the metric giving one generation of m waves per period
+  with that weight, ``waves`` = (m of the fast term ℓ = 12, m of the slow
+  term ℓ = 36) = (6, 2); FIRE then relaxes the sheet at the paper's metric
+  until fmax or ``final_steps``. Of the starts compared by
+  ``examples/membrane_generations.py`` this one ends lowest (E = 38.15).
 * ``start="ramp"``: the metric is ramped, the far side kept at rest and the
   edge at rest length L throughout: stage k = 1..``stages`` has
   √g_s = (1 − s) + s(0.7e^(−y/12) + 0.3e^(−y/36)) with period

@@ -45,8 +45,10 @@ def run(out: Path, setup: ms.Setup, name: str) -> dict:
     """Relax one start (resuming its folder) and summarise it."""
     atoms, state = ms.run(out / name, setup)
     edge, mid = ms.waves(atoms, rows=(0, setup.ny // 2), top=2)
-    return {"name": name, "start": setup.start, "m_fast": setup.waves[0],
-            "m_slow": setup.waves[1], "energy": float(atoms.get_potential_energy()),
+    waves = setup.start == "waves"  # the ramp has no wave numbers
+    return {"name": name, "start": setup.start, "m_fast": setup.waves[0] if waves else "",
+            "m_slow": setup.waves[1] if waves else "",
+            "energy": float(atoms.get_potential_energy()),
             "fmax": state["history"][-1]["fmax"], "converged": bool(state.get("converged")),
             "steps": state["steps"], "wall_s": state["wall_s"],
             "edge_modes": " ".join(map(str, edge["modes"])),

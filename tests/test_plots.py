@@ -235,3 +235,23 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
     monkeypatch.setattr(aseleaf, "relax", real_relax)
     _, state = ms.run(tmp_path, setup)
     assert state["done"] and state["steps"] == 60
+
+
+def test_membrane_generations_example_compares_starts(tmp_path):
+    """examples/membrane_generations.py --quick: one row per start, energies, the plot."""
+    import csv
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "membrane_generations.py"
+    spec = importlib.util.spec_from_file_location("membrane_generations", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    example.main(["--out", str(tmp_path), "--quick", "--waves", "3,1", "1,1"])
+    rows = list(csv.DictReader(open(tmp_path / "generations.csv")))
+    assert [r["name"] for r in rows] == ["waves_3_1", "waves_1_1", "ramp"]
+    assert all(np.isfinite(float(r["energy"])) and float(r["energy"]) > 0 for r in rows)
+    assert rows[-1]["m_fast"] == "" and rows[0]["m_fast"] == "3"
+    assert _is_picture(tmp_path / "generations.png")
+    with pytest.raises(SystemExit):
+        example.main(["--out", str(tmp_path), "--waves", "9"])

@@ -73,7 +73,8 @@ def plot(rows: list[dict], path: Path) -> None:
            ylabel=r"relaxed energy / $\mathcal{K}a^3$",
            title="Fig. Membrane_setup: energy of the relaxed sheet by start\n"
                  "(labels: two strongest modes at the edge | at mid-width, relaxed)")
-    ax.legend(fontsize=8)
+    if any(r["start"] == "ramp" for r in rows):
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -301,13 +301,12 @@ def wave_positions(lat: Lattice, modes, seed: int | None = 0, samples: int = 409
         shape_s = sum(A * math.exp(-y / ell) * np.sin(2 * math.pi * m * t_s + ph)
                       for (m, A, ell), ph in zip(modes, phase_m, strict=True))
 
-        def advance(c, shape_s=shape_s, S=S):  # ∫cos θ ds − λ, trapezoid
-            return S * np.trapezoid(np.cos(c * shape_s), t_s) - lam
+        def advance(c, shape_s=shape_s, S=S):  # ∫cos θ ds − λ (trapezoid), for c or an array
+            return S * np.trapezoid(np.cos(np.multiply.outer(c, shape_s)), t_s, axis=-1) - lam
 
         # ∫cos θ falls from S at c = 0: bracket its first crossing of λ
         c_grid = np.linspace(0.0, 20.0 / max(np.abs(shape_s).max(), 1e-300), 401)
-        falls = np.nonzero(S * np.trapezoid(np.cos(np.outer(c_grid, shape_s)), t_s, axis=1)
-                           <= lam)[0]
+        falls = np.nonzero(advance(c_grid) <= 0)[0]
         if len(falls) == 0:
             raise InputError(f"modes {modes!r} cannot fold row y = {y:.4g} (length {S:.4g}) "
                              f"into the period {lam:.4g}")

@@ -20,7 +20,7 @@ from .errors import InputError
 from .lattice import Lattice, SheetSpec, build_lattice
 from .metric import from_dict
 
-__all__ = ["LeafCalculator"]
+__all__ = ["LeafCalculator", "fmax"]
 
 
 class LeafCalculator(Calculator):
@@ -116,3 +116,9 @@ class LeafCalculator(Calculator):
             self.results["stress"] = virial_6 * (2 * K / a) / volume
         elif "stress" in properties:
             raise PropertyNotImplementedError("stress needs a cell with non-zero volume")
+
+
+def fmax(forces: np.ndarray) -> float:
+    """max_i |F_i|: the largest force on any atom (ASE's convergence measure), 0 for none."""
+    f = np.asarray(forces, dtype=float)
+    return float(np.sqrt(np.einsum("ij,ij->i", f, f)).max()) if len(f) else 0.0

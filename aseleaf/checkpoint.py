@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .io import atomic_path
+from .io import AtomicPath, jsonable
 
 __all__ = ["save", "load", "optimizer_state", "restore_optimizer_state"]
 
@@ -78,19 +78,25 @@ def restore_optimizer_state(opt, state: dict[str, Any]) -> None:
 
 
 def save(path: str | Path, *, step: int, positions, cell, opt, meta: dict[str, Any],
-         orig_cell=None, target_steps: int | None = None) -> None:
-    """Write a checkpoint atomically. ``meta`` must match on resume; ``target_steps`` need not."""
+         orig_cell=None, target_steps: int | None = None, history=(),
+         finished: bool = False) -> None:
+    """Write a checkpoint atomically. ``meta`` must match on resume; ``target_steps`` need not.
+
+    ``history`` holds rows (step, energy, fmax) of the run so far; ``finished``
+    says the run ended (converged or out of steps) rather than paused.
+    """
     state = optimizer_state(opt)
     header = {"format": FORMAT, "step": int(step), "meta": meta, "target_steps": target_steps,
-              "scalars": state["scalars"], "lists": state["lists"],
+              "finished": bool(finished), "scalars": state["scalars"], "lists": state["lists"],
               "optimizer_arrays": sorted(state["arrays"])}
-    payload = {"header": np.array(json.dumps(header, default=_json_default)),
-               "positions": np.asarray(positions), "cell": np.asarray(cell)}
+    payload = {"header": np.array(json.dumps(header, default=jsonable)),
+               "positions": np.asarray(positions), "cell": np.asarray(cell),
+               "history": np.asarray(history, dtype=float).reshape(-1, 3)}
     if orig_cell is not None:
         payload["orig_cell"] = np.asarray(orig_cell)
     for key, arr in state["arrays"].items():
         payload[f"opt:{key}"] = arr
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+    with AtomicPath(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **payload)
 
 
@@ -106,7 +112,10 @@ def load(path: str | Path) -> dict[str, Any]:
                 raise InputError(f"{str(path)!r} is not an aseleaf checkpoint")
             arrays = {k[4:]: z[k] for k in z.files if k.startswith("opt:")}
             out = {"step": header["step"], "meta": header["meta"],
-                   "target_steps": header.get("target_steps"), "positions": z["positions"],
+                   "target_steps": header.get("target_steps"),
+                   "finished": header.get("finished", False),
+                   "history": z["history"].tolist() if "history" in z.files else [],
+                   "positions": z["positions"],
                    "cell": z["cell"], "orig_cell": z["orig_cell"] if "orig_cell" in z.files
                    else None,
                    "optimizer": {"arrays": arrays, "scalars": header["scalars"],
@@ -118,12 +127,3 @@ def load(path: str | Path) -> dict[str, Any]:
                          f"({type(exc).__name__}: {exc})") from None
     return out
 
-
-def _json_default(x):
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, Path):
-        return str(x)
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")

@@ -1,7 +1,7 @@
 """The ``aseleaf`` command.
 
     aseleaf relax CONFIG.toml --out DIR    relax a sheet; DIR/leaf.traj, leaf.glb, summary.json
-    aseleaf relax --resume --out DIR       continue a stopped run from DIR/checkpoint.npz
+    aseleaf relax --resume DIR             continue a stopped run from DIR/checkpoint.npz
     aseleaf info X.traj                    what a trajectory holds
     aseleaf shoot --sqrt-g0 4/3 --theta-f pi [--json]   Euler–Lagrange solution (Eq. VAR4)
     aseleaf paper NAME --out DIR [--quick] a figure of the paper by its label (--list)
@@ -39,9 +39,9 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("relax", help="relax the sheet of a TOML config")
     p.add_argument("config", nargs="?", help="TOML file with [sheet], [metric], [relax]")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--resume", action="store_true",
-                   help="continue the run in --out from its last checkpoint")
+    p.add_argument("--out", help="output folder")
+    p.add_argument("--resume", nargs="?", const=True, default=False, metavar="DIR",
+                   help="continue the run in DIR (or --out) from its last checkpoint")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar or optimizer log")
@@ -98,72 +98,26 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
+RELAX_FILES = ("leaf.traj", "summary.json", "checkpoint.npz", "relax.log")
+
+
 def cmd_relax(args) -> int:
     """Relax a config's sheet into --out, checkpointing; --resume continues a stopped run."""
-    from . import checkpoint as ck
-    from .config import load_config, parse_config
-    from .io import write_json_atomic
-    from .relax import RelaxDiverged, relax
-
-    out = Path(args.out)
-    paths = {name: out / name for name in ("leaf.traj", "summary.json", "checkpoint.npz",
-                                           "relax.log")}
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {str(out)!r} exists and is not a folder")
-    if args.resume:
-        saved = ck.load(paths["checkpoint.npz"])
-        saved_cfg = saved["meta"]["user"]["config"]
-        if args.config:
-            cfg = load_config(args.config)
-        else:
-            relax_cfg = {**saved_cfg["relax"], "steps": saved["target_steps"]}
-            cfg = parse_config({**saved_cfg, "relax": relax_cfg})
-        changed = [f"{k}: {a!r} -> {b!r}" for k, a, b in _config_changes(saved_cfg, cfg.todict())]
-        if changed:
-            raise InputError(f"cannot resume {str(out)!r}: the config changed "
-                             f"({'; '.join(changed)}); only relax.steps may change")
-    else:
-        if args.config is None:
-            raise InputError("give a CONFIG.toml (or --resume to continue a run in --out)")
-        cfg = load_config(args.config)
-        existing = [n for n in ("leaf.traj", "summary.json", "checkpoint.npz")
-                    if paths[n].exists()]
-        if existing and not args.overwrite:
-            raise InputError(f"{str(out)!r} already holds {', '.join(existing)} from an earlier "
-                             "run; pass --resume to continue it, --overwrite to replace it, or "
-                             "choose another --out")
+    out = _relax_out(args)
+    paths = {name: out / name for name in RELAX_FILES}
+    cfg = _resumed_config(args, paths) if args.resume else _new_config(args, paths)
     atoms = cfg.build()
-    r = dict(cfg.relax)
     out.mkdir(parents=True, exist_ok=True)
     if not args.resume:
         for n in ("summary.json", "checkpoint.npz"):
             paths[n].unlink(missing_ok=True)
-    summary: dict = {}
-    code = 0
-    try:
-        result = relax(atoms, fmax=r["fmax"], steps=r["steps"], optimizer=r["optimizer"],
-                       trajectory=paths["leaf.traj"],
-                       logfile=None if args.quiet else paths["relax.log"],
-                       free_period=r["free_period"], initial=r["initial"], seed=r["seed"],
-                       noise=r["noise"], maxstep=r["maxstep"], traj_interval=r["traj_interval"],
-                       progress=False if args.quiet else None,
-                       checkpoint=paths["checkpoint.npz"],
-                       checkpoint_interval=r["checkpoint_interval"],
-                       checkpoint_seconds=r["checkpoint_seconds"], resume=args.resume,
-                       meta={"config": _without_steps(cfg.todict())})
-        summary = result.todict()
-        if result.interrupted:
-            code = EXIT_INTERRUPTED
-    except RelaxDiverged as exc:
-        print(f"aseleaf: {exc}", file=sys.stderr)
-        summary = {"energy": float(atoms.get_potential_energy()), "converged": False,
-                   "diverged": str(exc), "steps": int(atoms.info.get("step", 0))}
-        code = EXIT_DIVERGED
+    summary, code = _run_relax(cfg, atoms, paths, args)
     summary.update({"energy_unit": "K a^3", "config": cfg.todict(),
                     "n_atoms": len(atoms), "n_bonds": atoms.calc.lattice.n_bonds,
                     "period": float(atoms.cell[0, 0]) if atoms.pbc[0] else None})
     if args.config:
         summary["config_file"] = str(Path(args.config).resolve())
+    from .io import write_json_atomic
     from .mesh import export
 
     summary["mesh"] = str(export(atoms, out / "leaf.glb"))
@@ -176,15 +130,87 @@ def cmd_relax(args) -> int:
     return code
 
 
+def _relax_out(args) -> Path:
+    """The run folder: --out, or the folder given to --resume."""
+    folder = args.resume if isinstance(args.resume, str) else None
+    if folder is not None and args.out is not None and Path(folder) != Path(args.out):
+        raise InputError(f"--resume {folder!r} and --out {args.out!r} name two folders; give "
+                         "one (aseleaf relax --resume DIR)")
+    out = folder or args.out
+    if out is None:
+        raise InputError("give --out DIR (or --resume DIR to continue the run in DIR)")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"run folder {str(out)!r} exists and is not a folder")
+    return out
+
+
+def _resumed_config(args, paths: dict[str, Path]):
+    """The config of the run to resume; refused if CONFIG changed more than relax.steps."""
+    from . import checkpoint as ck
+    from .config import load_config, parse_config
+
+    saved = ck.load(paths["checkpoint.npz"])
+    saved_cfg = saved["meta"]["user"]["config"]
+    if args.config:
+        cfg = load_config(args.config)
+    else:
+        relax_cfg = {**saved_cfg["relax"], "steps": saved["target_steps"]}
+        cfg = parse_config({**saved_cfg, "relax": relax_cfg})
+    changed = [f"{k}: {a!r} -> {b!r}" for k, a, b in _config_changes(saved_cfg, cfg.todict())]
+    if changed:
+        raise InputError(f"cannot resume {str(paths['checkpoint.npz'].parent)!r}: the config "
+                         f"changed ({'; '.join(changed)}); only relax.steps may change")
+    return cfg
+
+
+def _new_config(args, paths: dict[str, Path]):
+    from .config import load_config
+
+    if args.config is None:
+        raise InputError("give a CONFIG.toml (or --resume DIR to continue a run)")
+    cfg = load_config(args.config)
+    existing = [n for n in ("leaf.traj", "summary.json", "checkpoint.npz") if paths[n].exists()]
+    if existing and not args.overwrite:
+        raise InputError(f"{str(paths['leaf.traj'].parent)!r} already holds "
+                         f"{', '.join(existing)} from an earlier run; pass --resume to continue "
+                         "it, --overwrite to replace it, or choose another --out")
+    return cfg
+
+
+def _run_relax(cfg, atoms, paths: dict[str, Path], args) -> tuple[dict, int]:
+    """Relax ``atoms`` as ``cfg`` says; (summary, exit code)."""
+    from .errors import RelaxDiverged
+    from .relax import relax
+
+    r = cfg.relax
+    try:
+        result = relax(atoms, fmax=r["fmax"], steps=r["steps"], optimizer=r["optimizer"],
+                       trajectory=paths["leaf.traj"],
+                       logfile=None if args.quiet else paths["relax.log"],
+                       free_period=r["free_period"], initial=r["initial"], seed=r["seed"],
+                       noise=r["noise"], start_options=cfg.start, maxstep=r["maxstep"],
+                       traj_interval=r["traj_interval"], progress=False if args.quiet else None,
+                       checkpoint=paths["checkpoint.npz"],
+                       checkpoint_interval=r["checkpoint_interval"],
+                       checkpoint_seconds=r["checkpoint_seconds"], resume=bool(args.resume),
+                       meta={"config": _without_steps(cfg.todict())})
+    except RelaxDiverged as exc:
+        print(f"aseleaf: {exc}", file=sys.stderr)
+        return {"energy": float(atoms.get_potential_energy()), "converged": False,
+                "diverged": str(exc), "steps": int(atoms.info.get("step", 0))}, EXIT_DIVERGED
+    return result.todict(), EXIT_INTERRUPTED if result.interrupted else 0
+
+
 def _without_steps(cfg: dict) -> dict:
     relax = {k: v for k, v in cfg["relax"].items() if k != "steps"}
     return {**cfg, "relax": relax}
 
 
 def _config_changes(saved: dict, now: dict):
-    from .relax import _diff
+    from .relax import diff
 
-    yield from _diff(_without_steps(saved), _without_steps(now))
+    yield from diff(_without_steps(saved), _without_steps(now))
 
 
 def _number(text: str, name: str) -> float:
@@ -273,7 +299,8 @@ def cmd_plot(args) -> int:
 def cmd_info(args) -> int:
     import numpy as np
 
-    from .io import load, read_frames
+    from .io import read_frames
+    from .sheet import load
 
     atoms = load(args.traj)
     _, n_frames = read_frames(args.traj, 0)

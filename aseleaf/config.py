@@ -7,6 +7,9 @@ starts. Sections and keys (every key optional but the metric)::
     [metric]  sqrt_gxx = "expression"  |  kind = ..., with that kind's keys
     [relax]   optimizer, fmax, steps, free_period, initial, seed, noise,
               maxstep, traj_interval, checkpoint_interval, checkpoint_seconds
+    [start]   the options of the start named by relax.initial (aseleaf.starts),
+              e.g. modes = [[6, 0.7, 12.0], [2, 0.3, 36.0]] for "waves";
+              its seed and noise are relax.seed and relax.noise
 """
 
 from __future__ import annotations
@@ -49,21 +52,23 @@ class RunConfig:
     sheet: dict[str, Any]
     metric: dict[str, Any]
     relax: dict[str, Any]
+    start: dict[str, Any] = field(default_factory=dict)  # options of the relax.initial start
     source: dict[str, Any] = field(default_factory=dict)  # as written, for summary.json
 
     def todict(self) -> dict[str, Any]:
-        return {"sheet": self.sheet, "metric": self.metric, "relax": self.relax}
+        out = {"sheet": self.sheet, "metric": self.metric, "relax": self.relax}
+        if self.start:
+            out["start"] = self.start
+        return out
 
     def build(self):
-        """The Atoms of this config's sheet, calculator attached."""
-        from .lattice import SheetSpec, make_sheet
-        from .metric import from_dict
+        """The Atoms of this config's sheet (ideal and flat), calculator attached."""
+        from .lattice import SheetSpec
+        from .sheet import make_sheet
 
         s = dict(self.sheet)
         K = s.pop("K")
-        r = self.relax
-        return make_sheet(SheetSpec(**s), from_dict(self.metric), K=K, noise=r["noise"],
-                          seed=r["seed"])
+        return make_sheet(SheetSpec(**s), self.metric, K=K)
 
 
 def load_config(path: str | Path) -> RunConfig:
@@ -85,9 +90,9 @@ def load_config(path: str | Path) -> RunConfig:
 def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
     """Validate a config dict, listing every problem in one :class:`InputError`."""
     errors: list[str] = []
-    for section in sorted(set(data) - {"sheet", "metric", "relax"}):
+    for section in sorted(set(data) - {"sheet", "metric", "relax", "start"}):
         errors.append(f"unknown section [{section}]; valid sections are [sheet], [metric], "
-                      "[relax]")
+                      "[relax], [start]")
     merged: dict[str, dict[str, Any]] = {}
     for section, defaults in DEFAULTS.items():
         given = data.get(section, {})
@@ -113,10 +118,6 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
     errors += _relax_problems(relax)
     if relax["free_period"] and sheet.get("period") is None:
         errors.append("relax.free_period = true needs sheet.period (an x-periodic strip)")
-    if relax["initial"] == "taper" and sheet.get("geometry") != "cylinder":
-        errors.append("relax.initial = \"taper\" is a start for cylinders; this sheet is a "
-                      f"{sheet.get('geometry')!r}")
-
     metric = data.get("metric")
     if metric is None:
         errors.append("the [metric] section is required, e.g. sqrt_gxx = \"1 - y/63.66\"")
@@ -132,13 +133,16 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
             metric = from_dict(metric).todict()
         except InputError as exc:
             errors.append(f"metric: {exc}")
+            metric = None
+    start = data.get("start", {})
+    errors += _start_problems(relax["initial"], start, sheet, metric, errors)
     if len(errors) == 1:
         raise InputError(f"invalid config: {errors[0]}")
     if errors:
         raise InputError(f"invalid config, {len(errors)} problems:\n  - " + "\n  - ".join(errors))
     if isinstance(relax["initial"], str) and relax["initial"].endswith(".traj") and base:
         relax["initial"] = str((base / relax["initial"]).resolve())
-    return RunConfig(sheet=sheet, metric=metric, relax=relax, source=data)
+    return RunConfig(sheet=sheet, metric=metric, relax=relax, start=dict(start), source=data)
 
 
 class _Unchecked:
@@ -148,13 +152,34 @@ class _Unchecked:
         self.__dict__.update(kw)
 
 
-def _relax_problems(r: dict[str, Any]) -> list[str]:
-    from .relax import INITIALS, OPTIMIZERS
+def _start_problems(initial: Any, options: Any, sheet: dict[str, Any], metric: Any,
+                    errors: list[str]) -> list[str]:
+    """What is wrong with the start relax.initial and its [start] options for this sheet."""
+    from . import starts
+    from .lattice import SheetSpec
 
-    out = []
-    if r["optimizer"] not in OPTIMIZERS:
-        out.append(f"relax.optimizer = {r['optimizer']!r}; valid optimizers are "
-                   f"{', '.join(OPTIMIZERS)}")
+    if not isinstance(options, dict):
+        return [f"[start] must be a table of the start's options, got {options!r}"]
+    out = [f"start.{key}: the start's {key} is relax.{key}" for key in ("seed", "noise")
+           if key in options]
+    if not isinstance(initial, str) or initial not in starts.STARTS:
+        if options:
+            out.append(f"[start] holds options of a named start; relax.initial = {initial!r} "
+                       "takes none")
+        return out
+    if metric is None or any(e.startswith(("sheet", "metric")) for e in errors):
+        return out
+    spec = SheetSpec(**{k: v for k, v in sheet.items() if k != "K"})
+    opts = {k: v for k, v in options.items() if k not in ("seed", "noise")}
+    return out + [f"relax.initial = {initial!r}: {p}"
+                  for p in starts.problems(initial, spec, metric, opts)]
+
+
+def _relax_problems(r: dict[str, Any]) -> list[str]:
+    from . import optimizers, starts
+
+    INITIALS = ("current", *starts.STARTS)
+    out = [f"relax.optimizer: {p}" for p in optimizers.check(r["optimizer"])]
     for key in ("fmax", "noise", "maxstep", "checkpoint_seconds"):
         v = r[key]
         if v is not None and isinstance(v, int | float) and not (math.isfinite(v) and v >= 0

@@ -1,5 +1,10 @@
-"""Exceptions raised for bad input. The CLI turns these into one line and exit code 2."""
+"""Exceptions. The CLI turns :class:`InputError` into one line and exit code 2,
+:class:`RelaxDiverged` into exit code 3."""
 
 
 class InputError(ValueError):
     """Bad user input: the message names the bad value and what would be valid."""
+
+
+class RelaxDiverged(RuntimeError):
+    """A relaxation that blew up; ``atoms`` has been put back at the last good state."""

@@ -1,4 +1,4 @@
-"""Files: rebuild a sheet from a trajectory, write results atomically."""
+"""Files: read trajectory frames with clear errors, write results atomically."""
 
 from __future__ import annotations
 
@@ -8,11 +8,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from ase import Atoms
-
 from .errors import InputError
 
-__all__ = ["load", "read_frames", "write_json_atomic", "atomic_path"]
+__all__ = ["read_frames", "write_json_atomic", "AtomicPath", "jsonable"]
 
 
 def read_frames(path: str | Path, index: int | slice = -1):
@@ -37,33 +35,7 @@ def read_frames(path: str | Path, index: int | slice = -1):
                          f"({type(exc).__name__}: {exc})") from None
 
 
-def load(path: str | Path, index: int = -1) -> Atoms:
-    """The Atoms of frame ``index`` of an aseleaf trajectory, with its LeafCalculator rebuilt.
-
-    The calculator parameters written with every frame (sheet and metric) are
-    enough to rebuild bonds and rest lengths, so the result is ready to
-    relax further or evaluate.
-    """
-    from .calculator import LeafCalculator
-
-    atoms, _ = read_frames(path, index)
-    calc = atoms.calc
-    params = getattr(calc, "parameters", None) or {}
-    if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
-        raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
-                         "LeafCalculator sheet and metric")
-    new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
-                         K=params.get("K", 1.0))
-    if len(atoms) != len(new.lattice.material_i3):
-        raise InputError(f"{str(path)!r}: {len(atoms)} atoms do not match its sheet "
-                         f"({len(new.lattice.material_i3)} atoms)")
-    atoms.calc = new
-    if "material" not in atoms.arrays:
-        atoms.set_array("material", new.lattice.material_i3)
-    return atoms
-
-
-class atomic_path:
+class AtomicPath:
     """Context manager yielding a temporary path beside ``path``; renamed onto it on success."""
 
     def __init__(self, path: str | Path):
@@ -90,15 +62,18 @@ class atomic_path:
 
 def write_json_atomic(path: str | Path, data: dict[str, Any]) -> None:
     """Write ``data`` as JSON to ``path`` through a temporary file and a rename."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2, sort_keys=False, default=_jsonable) + "\n")
+    with AtomicPath(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=False, default=jsonable) + "\n")
 
 
-def _jsonable(x):
+def jsonable(x):
+    """``json.dumps(default=jsonable)``: NumPy scalars and arrays, and paths, as JSON."""
     import numpy as np
 
     if isinstance(x, np.generic):
         return x.item()
     if isinstance(x, np.ndarray):
         return x.tolist()
+    if isinstance(x, Path):
+        return str(x)
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")

@@ -274,7 +274,8 @@ def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = Fals
     coordinates of the Atoms. The file is written to a temporary file beside
     it and renamed into place. Returns the path written.
     """
-    from .io import atomic_path, load
+    from .io import AtomicPath
+    from .sheet import load
 
     out_path = Path(out_path)
     suffix = out_path.suffix.lower()
@@ -286,7 +287,7 @@ def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = Fals
     mesh = surface(atoms, closed=closed, color_by=color_by, vmin=vmin, vmax=vmax, cmap=cmap)
     if suffix == ".glb":
         mesh.apply_transform(Z_UP_TO_Y_UP)
-    with atomic_path(out_path) as tmp:
+    with AtomicPath(out_path) as tmp:
         data = mesh.export(file_type=FORMATS[suffix])
         tmp.write_bytes(data if isinstance(data, bytes) else data.encode())
     return out_path

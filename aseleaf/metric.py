@@ -23,6 +23,7 @@ from __future__ import annotations
 import ast
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,8 @@ __all__ = [
     "MetricError",
     "parse",
     "from_dict",
+    "YProfile",
+    "y_profile",
     "ALLOWED_NAMES",
 ]
 
@@ -142,6 +145,12 @@ def _compile_node(node: ast.AST, text: str) -> Scalar:
     raise MetricError(f"{type(node).__name__} is not allowed in a metric expression "
                       f"({text!r}); use numbers, {', '.join(ALLOWED_NAMES)}, + - * / ** "
                       "and parentheses")
+
+
+def _variables(text: str) -> set[str]:
+    """The variables (x, y) an expression that compiles uses."""
+    tree = ast.parse(text.strip(), mode="eval")
+    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and n.id in _VARIABLES}
 
 
 # ---------------------------------------------------------------------------
@@ -394,6 +403,7 @@ class Expression(Metric):
     def __init__(self, sqrt_gxx: str):
         self.text = sqrt_gxx
         self._f = compile_expression(sqrt_gxx)
+        self.variables = _variables(sqrt_gxx)
 
     def sqrt_gxx(self, x, y):
         return self._f(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
@@ -428,6 +438,7 @@ class Tensor(Metric):
     def __init__(self, gxx: str = "1", gxy: str = "0", gyy: str = "1"):
         self.texts = {"gxx": str(gxx), "gxy": str(gxy), "gyy": str(gyy)}
         self._f = {k: compile_expression(v) for k, v in self.texts.items()}
+        self.variables = set().union(*(_variables(v) for v in self.texts.values()))
 
     def tensor(self, x, y):
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
@@ -482,3 +493,49 @@ def from_dict(spec: dict[str, Any] | Metric) -> Metric:
         return cls(**spec)
     except TypeError as exc:
         raise MetricError(f"metric kind {kind!r}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class YProfile:
+    """√g_xx(y) and ∂√g_xx/∂y of a metric that depends on y alone, with g_xy = 0, g_yy = 1."""
+
+    sqrt_gxx: Callable[[np.ndarray], np.ndarray]
+    dsqrt_gxx: Callable[[np.ndarray], np.ndarray]
+
+
+def y_profile(metric: Metric | dict) -> YProfile:
+    """The √g_xx(y) profile of ``metric``, or a :class:`MetricError` saying why it has none.
+
+    Every :class:`DiagonalMetric` has one; an :class:`Expression` has one when
+    its text does not use x; a :class:`Tensor` when g_xx does not use x,
+    g_xy = 0 and g_yy = 1. Derivatives not known exactly are central
+    differences (step 1e-5·max(1, |y|)).
+    """
+    metric = from_dict(metric)
+    if isinstance(metric, DiagonalMetric):
+        return YProfile(metric.sqrt_gxx, metric.dsqrt_gxx)
+    if isinstance(metric, Expression) and "x" not in metric.variables:
+        def s(y):
+            y = np.asarray(y, dtype=float)
+            return np.broadcast_to(metric.sqrt_gxx(np.zeros_like(y), y), y.shape).astype(float)
+    elif (isinstance(metric, Tensor) and "x" not in metric.variables
+          and _is_constant(metric, "gxy", 0.0) and _is_constant(metric, "gyy", 1.0)):
+        def s(y):
+            y = np.asarray(y, dtype=float)
+            return np.sqrt(np.broadcast_to(metric.tensor(np.zeros_like(y), y)[0], y.shape))
+    else:
+        raise MetricError(f"{metric.describe()} is not a metric of y alone with g_xy = 0 and "
+                          "g_yy = 1")
+
+    def ds(y):
+        y = np.asarray(y, dtype=float)
+        h = 1e-5 * np.maximum(1.0, np.abs(y))
+        return (s(y + h) - s(y - h)) / (2 * h)
+
+    return YProfile(s, ds)
+
+
+def _is_constant(metric: Tensor, key: str, value: float) -> bool:
+    text = metric.texts[key]
+    return not _variables(text) and float(compile_expression(text)(np.array(0.0),
+                                                                   np.array(0.0))) == value

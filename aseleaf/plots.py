@@ -48,10 +48,10 @@ def check_suffix(path: str | Path) -> Path:
 
 def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     """Save ``fig`` to ``path`` (.png or .pdf) through a temporary file and a rename."""
-    from .io import atomic_path
+    from .io import AtomicPath
 
     path = check_suffix(path)
-    with atomic_path(path) as tmp:
+    with AtomicPath(path) as tmp:
         fig.savefig(tmp, format=path.suffix[1:].lower(), dpi=dpi, bbox_inches="tight")
     return path
 

@@ -1,8 +1,11 @@
 """Relax a sheet with ASE optimizers, at fixed period or with the period λ free.
 
-ASE optimizers make many small NumPy/BLAS calls per step; on a small machine
-multi-threaded BLAS makes them much slower, so :func:`relax` holds BLAS to one
-thread (threadpoolctl) while the Numba kernels use every core.
+:func:`relax` checks its arguments, starts (a shape of :mod:`aseleaf.starts`)
+or resumes (a checkpoint), hands the loop to a :class:`aseleaf.run.Run`, which
+owns the trajectory, checkpoints, guard, signals and progress, and returns a
+:class:`RelaxResult`. ASE optimizers make many small NumPy/BLAS calls per
+step; on a small machine multi-threaded BLAS makes them much slower, so BLAS
+is held to one thread (threadpoolctl) while the Numba kernels use every core.
 """
 
 from __future__ import annotations
@@ -17,20 +20,31 @@ import numpy as np
 from ase import Atoms
 
 from . import checkpoint as _checkpoint
-from .errors import InputError
+from . import optimizers, starts
+from .calculator import LeafCalculator
+from .calculator import fmax as _fmax
+from .errors import InputError, RelaxDiverged
+from .optimizers import BFGS_MAX_ATOMS
+from .run import MAX_STRETCH, Run
+from .sheet import load
 
-__all__ = ["OPTIMIZERS", "RelaxResult", "RelaxDiverged", "relax", "initial_positions",
-           "BFGS_MAX_ATOMS", "MAX_STRETCH"]
+__all__ = ["OPTIMIZERS", "INITIALS", "RelaxResult", "RelaxDiverged", "relax",
+           "initial_positions", "BFGS_MAX_ATOMS", "MAX_STRETCH"]
 
-OPTIMIZERS = ("FIRE", "FIRE2", "LBFGS", "PreconLBFGS", "BFGS")
-#: BFGS keeps a dense 3N×3N Hessian; above this many atoms it is refused.
-BFGS_MAX_ATOMS = 3000
-INITIALS = ("current", "flat", "analytic", "taper")
+#: optimizer names (:data:`aseleaf.optimizers.OPTIMIZERS`)
+OPTIMIZERS = tuple(optimizers.OPTIMIZERS)
+#: named starts: "current" (as given) and the shapes of :mod:`aseleaf.starts`
+INITIALS = ("current", *starts.STARTS)
 
 
 @dataclass
 class RelaxResult:
-    """What a relaxation reached. ``energy`` in 𝒦a³; ``fmax`` the largest atomic force."""
+    """What a relaxation reached. ``energy`` in 𝒦a³; ``fmax`` the largest atomic force.
+
+    ``history`` holds rows (step, energy, fmax) every
+    :data:`aseleaf.run.HISTORY_EVERY` steps and at the last, over the whole
+    run, resumed parts included.
+    """
 
     energy: float
     fmax: float
@@ -44,78 +58,82 @@ class RelaxResult:
     initial: str
     interrupted: bool = False
     atoms: Atoms | None = field(default=None, repr=False)
+    history: list[list[float]] = field(default_factory=list, repr=False)
 
     def todict(self) -> dict[str, Any]:
         d = asdict(self)
         d.pop("atoms")
+        d.pop("history")
         return d
 
 
-def _optimizer_class(name: str, n_atoms: int):
-    from ase.optimize import BFGS, FIRE, LBFGS
-    from ase.optimize.fire2 import FIRE2
-    from ase.optimize.precon import PreconLBFGS
-
-    classes = {"FIRE": FIRE, "FIRE2": FIRE2, "LBFGS": LBFGS, "PreconLBFGS": PreconLBFGS,
-               "BFGS": BFGS}
-    if name not in classes:
-        raise InputError(f"unknown optimizer {name!r}; valid optimizers are "
-                         f"{', '.join(OPTIMIZERS)}")
-    if name == "BFGS" and n_atoms > BFGS_MAX_ATOMS:
-        gib = (3 * n_atoms) ** 2 * 8 / 2**30
-        raise InputError(f"BFGS stores a dense {3 * n_atoms}×{3 * n_atoms} Hessian ({gib:.1f} GiB) "
-                         f"for {n_atoms} atoms; it is refused above {BFGS_MAX_ATOMS} atoms. "
-                         "Use LBFGS, PreconLBFGS or FIRE")
-    return classes[name]
-
-
 def initial_positions(atoms: Atoms, initial: str | Atoms | Path, seed: int | None = 0,
-                      noise: float = 1e-3) -> tuple[np.ndarray, np.ndarray, str]:
+                      noise: float = 1e-3, options: dict[str, Any] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, str]:
     """(positions, cell, label) of a starting shape for ``atoms``'s sheet.
 
-    ``initial`` is ``"current"`` (as given), ``"flat"`` (flat, compressed into
-    the period, seeded z-noise of amplitude ``noise``·a), ``"analytic"`` (the
-    oscillating solution Eq. `vectors` of Sec. VIII for a linear metric),
-    ``"taper"`` (a cylinder on the surface of revolution nearest its metric,
-    :func:`aseleaf.lattice.taper_positions`), an Atoms, or a trajectory path
-    (its last frame).
+    ``initial`` is ``"current"`` (as given), a start of :mod:`aseleaf.starts`
+    (``"flat"``, ``"analytic"``, ``"taper"``, ``"waves"``: ``seed``, ``noise``
+    and ``options`` are its options), an Atoms, or a trajectory path (its
+    last frame).
     """
-    from .lattice import SheetSpec, flat_positions, taper_positions
-
-    if isinstance(initial, str) and initial in INITIALS:
-        cell = atoms.cell.array.copy()
-        if initial == "current":
-            return atoms.positions.copy(), cell, "current"
-        if initial == "analytic":
-            from .analytic import sheet_start
-
-            return sheet_start(atoms), cell, "analytic"
-        if initial == "taper":
-            return taper_positions(atoms.calc.lattice, noise=noise, seed=seed), cell, "taper"
-        spec = _with_period(SheetSpec(**atoms.calc.parameters["sheet"]), atoms)
-        return (flat_positions(spec, atoms.calc.lattice.material_i3, noise=noise, seed=seed),
-                cell, "flat")
+    cell = atoms.cell.array.copy()
+    if isinstance(initial, str) and initial == "current":
+        return atoms.positions.copy(), cell, "current"
+    if isinstance(initial, str) and initial in starts.STARTS:
+        return (starts.positions(atoms, initial, seed=seed, noise=noise, **(options or {})),
+                cell, initial)
     named_path = isinstance(initial, Path) or (isinstance(initial, str) and (
         initial.endswith(".traj") or Path(initial).exists()))
     if not (isinstance(initial, Atoms) or named_path):
         raise InputError(f"initial must be one of {', '.join(INITIALS)}, an Atoms or a .traj "
                          f"path; got {initial!r}")
-    if not isinstance(initial, Atoms):
-        from .io import load
-
-        initial = load(initial)
-    if len(initial) != len(atoms):
-        raise InputError(f"the initial shape has {len(initial)} atoms; the sheet has "
+    given = initial if isinstance(initial, Atoms) else load(initial)
+    if len(given) != len(atoms):
+        raise InputError(f"the initial shape has {len(given)} atoms; the sheet has "
                          f"{len(atoms)}")
-    return initial.positions.copy(), initial.cell.array.copy(), "given"
+    return given.positions.copy(), given.cell.array.copy(), "given"
 
 
-def _with_period(spec, atoms: Atoms):
-    from dataclasses import replace
+def _check_arguments(atoms, fmax, steps, optimizer, free_period, checkpoint, resume) -> None:
+    if not isinstance(getattr(atoms, "calc", None), LeafCalculator):
+        raise InputError("relax() needs Atoms from aseleaf.strip/cylinder/load, with a "
+                         "LeafCalculator attached")
+    if not (isinstance(fmax, int | float) and math.isfinite(fmax) and fmax > 0):
+        raise InputError(f"fmax must be a positive number, got {fmax!r}")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        raise InputError(f"steps must be a non-negative integer, got {steps!r}")
+    if free_period and not atoms.pbc[0]:
+        raise InputError("free_period needs an x-periodic strip (give the strip a period)")
+    if resume and checkpoint is None:
+        raise InputError("resume=True needs the checkpoint path to resume from")
+    bad = optimizers.check(optimizer, len(atoms))
+    if bad:
+        raise InputError(bad[0])
 
-    if spec.geometry == "strip" and atoms.pbc[0]:
-        return replace(spec, period=float(atoms.cell[0, 0]))
-    return spec
+
+def _resume(atoms: Atoms, checkpoint, run_meta: dict[str, Any]) -> dict[str, Any]:
+    """Load ``checkpoint`` into ``atoms``, refusing when anything but the step budget changed."""
+    saved = _checkpoint.load(checkpoint)
+    changes = [f"{key}: {a!r} -> {b!r}" for key, a, b in diff(saved["meta"], run_meta)]
+    if changes:
+        raise InputError(f"cannot resume from {str(checkpoint)!r}: the run changed "
+                         f"({'; '.join(changes)}); start a new run instead")
+    atoms.cell = saved["cell"]
+    atoms.positions = saved["positions"]
+    return saved
+
+
+def _target(atoms: Atoms, free_period: bool, saved: dict[str, Any] | None):
+    """What the optimizer moves: the atoms, or the atoms and λ through a cell filter."""
+    if not free_period:
+        return atoms
+    from ase.filters import FrechetCellFilter
+
+    target = FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])
+    if saved is not None and saved["orig_cell"] is not None:
+        target.orig_cell = saved["orig_cell"]
+    return target
 
 
 def relax(
@@ -129,6 +147,7 @@ def relax(
     initial: str | Atoms | Path = "current",
     seed: int | None = 0,
     noise: float = 1e-3,
+    start_options: dict[str, Any] | None = None,
     maxstep: float | None = None,
     traj_interval: int = 100,
     progress: bool | None = None,
@@ -141,155 +160,90 @@ def relax(
 ) -> RelaxResult:
     """Relax ``atoms`` (its LeafCalculator attached) until every force is below ``fmax``.
 
-    ``free_period`` lets λ = cell[0,0] relax too, through
-    ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])``. The trajectory (every
-    ``traj_interval`` steps and the last; each frame's ``info["step"]`` is its
-    step) holds the real Atoms with calculator parameters, so
-    :func:`aseleaf.load` rebuilds it. ``progress`` shows a tqdm bar (default:
-    when stderr is a terminal).
+    Minimises Eq. `energy2` over the positions (and, with ``free_period``, λ):
 
-    Long runs: with ``checkpoint`` the state (positions, cell, optimizer state,
-    step) is saved atomically every ``checkpoint_interval`` steps or
-    ``checkpoint_seconds``, whichever comes first, and at the end.
-    ``resume=True`` continues from that checkpoint (the trajectory is cut back
-    to the checkpoint's step, then appended to), refusing if the sheet,
-    optimizer or ``meta`` changed. SIGINT/SIGTERM stop the run cleanly at the
-    next step (``result.interrupted``); NaN/Inf forces, bonds stretched
-    beyond :data:`MAX_STRETCH` or a runaway energy raise :class:`RelaxDiverged`
-    with ``atoms`` put back at the last good state. ``atoms`` is left at the
-    final shape.
+    .. math:: E = \\frac{\\mathcal{K}}{2a}\\sum_b (|u_b|^2 - \\Delta_b\\cdot g\\cdot\\Delta_b)^2,
+              \\qquad \\max_i |F_i| < f_\\mathrm{max}.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet from :func:`aseleaf.strip`, :func:`aseleaf.cylinder` or
+        :func:`aseleaf.load`; left at the final shape.
+    fmax, steps : float, int
+        Stop when max |F_i| < ``fmax`` (𝒦a²) or after ``steps`` steps in all.
+    optimizer : str
+        A name of :data:`aseleaf.optimizers.OPTIMIZERS` (FIRE, FIRE2, LBFGS,
+        PreconLBFGS, BFGS); ``maxstep`` is passed to it when given.
+    trajectory, traj_interval
+        An ASE trajectory, a frame every ``traj_interval`` steps and the last
+        (``info["step"]`` is its step), with the calculator's parameters, so
+        :func:`aseleaf.load` rebuilds the sheet. ``logfile``: ASE's text log.
+    free_period : bool
+        Relax λ = cell[0, 0] too, through ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])``.
+    initial : str, Atoms or path
+        ``"current"`` (as given) or a start of :mod:`aseleaf.starts` with
+        ``seed``, ``noise`` (units of a) and ``start_options``; or an Atoms or
+        trajectory to take positions and cell from.
+    progress : bool or None
+        A tqdm bar (default: when stderr is a terminal; otherwise a line on
+        stderr every 30 s).
+    checkpoint, checkpoint_interval, checkpoint_seconds, resume, meta
+        Save the state (positions, cell, optimizer state, step, history)
+        atomically every ``checkpoint_interval`` steps or
+        ``checkpoint_seconds``, and at the end. ``resume=True`` continues
+        from it step for step (the trajectory is cut back to its step),
+        refusing if the sheet, optimizer or ``meta`` changed; a finished run
+        resumes to its end at once.
+    handle_signals : bool
+        SIGINT/SIGTERM stop the run at the next step (``result.interrupted``).
+
+    Returns
+    -------
+    RelaxResult
+
+    Raises
+    ------
+    InputError
+        For bad arguments, before any work.
+    RelaxDiverged
+        On NaN/Inf forces, a bond stretched beyond :data:`MAX_STRETCH` or a
+        runaway energy, with ``atoms`` put back at the last good state.
     """
     from threadpoolctl import threadpool_limits
 
-    from .calculator import LeafCalculator
-
-    if not isinstance(getattr(atoms, "calc", None), LeafCalculator):
-        raise InputError("relax() needs Atoms from aseleaf.strip/cylinder/load, with a "
-                         "LeafCalculator attached")
-    if not (isinstance(fmax, int | float) and math.isfinite(fmax) and fmax > 0):
-        raise InputError(f"fmax must be a positive number, got {fmax!r}")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-        raise InputError(f"steps must be a non-negative integer, got {steps!r}")
-    if free_period and not atoms.pbc[0]:
-        raise InputError("free_period needs an x-periodic strip (give the strip a period)")
-    if resume and checkpoint is None:
-        raise InputError("resume=True needs the checkpoint path to resume from")
-    opt_class = _optimizer_class(optimizer, len(atoms))
+    _check_arguments(atoms, fmax, steps, optimizer, free_period, checkpoint, resume)
     run_meta = {"optimizer": optimizer, "free_period": bool(free_period),
                 "calc": atoms.calc.todict(), "user": meta or {}}
-
-    saved = None
+    saved, label = None, "resumed"
     if resume:
-        saved = _checkpoint.load(checkpoint)
-        _refuse_changed(saved["meta"], run_meta, checkpoint)
-        atoms.cell = saved["cell"]
-        atoms.positions = saved["positions"]
-        label = "resumed"
+        saved = _resume(atoms, checkpoint, run_meta)
     else:
-        pos, cell, label = initial_positions(atoms, initial, seed=seed, noise=noise)
-        atoms.cell = cell
-        atoms.positions = pos
-
-    target = atoms
-    if free_period:
-        from ase.filters import FrechetCellFilter
-
-        target = FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])
-        if saved is not None and saved["orig_cell"] is not None:
-            target.orig_cell = saved["orig_cell"]
-    kwargs: dict[str, Any] = {"logfile": str(logfile) if logfile is not None else None}
-    if maxstep is not None:
-        kwargs["maxstep"] = maxstep
-    if optimizer == "PreconLBFGS":
-        kwargs["variable_cell"] = free_period
-
-    start_step = saved["step"] if saved is not None else 0
-    interval = max(1, int(traj_interval))
-    guard = _Guard(atoms, maxstep)
-    stop = _StopRequest(handle_signals)
-    traj = None
+        atoms.positions, atoms.cell, label = initial_positions(atoms, initial, seed, noise,
+                                                               start_options)
+    target = _target(atoms, free_period, saved)
     t0 = time.perf_counter()
-    converged = False
-    with threadpool_limits(limits=1, user_api="blas"), opt_class(target, **kwargs) as opt, stop:
-        if saved is not None:
-            _checkpoint.restore_optimizer_state(opt, saved["optimizer"])
-            opt.nsteps = start_step
-        if trajectory is not None:
-            traj = _open_trajectory(trajectory, atoms, keep_through=start_step if resume else None)
-
-        def write_frame(step=None):
-            atoms.info["step"] = int(opt.nsteps if step is None else step)
-            traj.write(atoms)
-
-        def save_checkpoint():
-            _checkpoint.save(checkpoint, step=opt.nsteps, positions=atoms.positions,
-                             cell=atoms.cell.array, opt=opt, meta=run_meta,
-                             orig_cell=getattr(target, "orig_cell", None), target_steps=steps)
-
-        if traj is not None:
-            opt.attach(write_frame, interval=interval)
-        bar = _progress_bar(steps - start_step, progress)
-        last_save = time.perf_counter()
-        try:
-            for converged in opt.irun(fmax=fmax, steps=max(0, steps - start_step)):
-                n = opt.nsteps
-                guard.check(n)
-                if converged or stop.requested:
-                    break
-                if bar is not None:
-                    _tick(bar, opt, target)
-                if checkpoint is not None and n > start_step and (
-                        n % max(1, checkpoint_interval) == 0 or (
-                            checkpoint_seconds is not None
-                            and time.perf_counter() - last_save > checkpoint_seconds)):
-                    save_checkpoint()
-                    last_save = time.perf_counter()
-        except RelaxDiverged:
-            guard.restore()
-            if traj is not None:
-                write_frame(step=guard.good[2])
-            raise
-        finally:
-            if bar is not None:
-                bar.close()
-            nsteps = int(opt.nsteps)
-            if traj is not None:
-                if nsteps % interval != 0 and guard.ok:  # the last step was not written
-                    write_frame()
-                traj.close()
-        if checkpoint is not None:
-            save_checkpoint()
-    wall = time.perf_counter() - t0
-    forces = atoms.get_forces()
-    lat = atoms.calc.lattice
+    with threadpool_limits(limits=1, user_api="blas"), optimizers.make_optimizer(
+            optimizer, target, len(atoms), free_period,
+            logfile=None if logfile is None else str(logfile), maxstep=maxstep) as opt, Run(
+            atoms, target, opt, steps=steps, trajectory=trajectory, traj_interval=traj_interval,
+            checkpoint=checkpoint, checkpoint_interval=checkpoint_interval,
+            checkpoint_seconds=checkpoint_seconds, meta=run_meta, progress=progress,
+            handle_signals=handle_signals, maxstep=maxstep, saved=saved) as run:
+        run.loop(fmax)
     return RelaxResult(
-        energy=float(atoms.get_potential_energy()),
-        fmax=float(np.sqrt((forces**2).sum(axis=1)).max()),
-        steps=nsteps,
-        converged=bool(converged),
-        wall_s=wall,
-        period=float(atoms.cell[0, 0]) if atoms.pbc[0] else None,
-        n_atoms=len(atoms),
-        n_bonds=lat.n_bonds,
-        optimizer=optimizer,
-        initial=label,
-        interrupted=stop.requested,
-        atoms=atoms,
-    )
+        energy=float(atoms.get_potential_energy()), fmax=_fmax(atoms.get_forces()),
+        steps=int(opt.nsteps), converged=run.converged, wall_s=time.perf_counter() - t0,
+        period=float(atoms.cell[0, 0]) if atoms.pbc[0] else None, n_atoms=len(atoms),
+        n_bonds=atoms.calc.lattice.n_bonds, optimizer=optimizer, initial=label,
+        interrupted=run.stop.requested, atoms=atoms, history=run.history)
 
 
-def _refuse_changed(saved: dict[str, Any], now: dict[str, Any], path) -> None:
-    """Refuse to resume when anything but the step budget changed; say what."""
-    changes = [f"{key}: {a!r} -> {b!r}" for key, a, b in _diff(saved, now)]
-    if changes:
-        raise InputError(f"cannot resume from {str(path)!r}: the run changed "
-                         f"({'; '.join(changes)}); start a new run instead")
-
-
-def _diff(a: Any, b: Any, prefix: str = ""):
+def diff(a: Any, b: Any, prefix: str = ""):
+    """(dotted key, a, b) for every leaf where two nested dicts differ (as JSON)."""
     if isinstance(a, dict) and isinstance(b, dict):
         for key in sorted(set(a) | set(b)):
-            yield from _diff(a.get(key), b.get(key), f"{prefix}{key}." if prefix or key else key)
+            yield from diff(a.get(key), b.get(key), f"{prefix}{key}." if prefix or key else key)
     elif _norm(a) != _norm(b):
         yield prefix.rstrip("."), a, b
 
@@ -298,129 +252,3 @@ def _norm(x: Any) -> Any:
     import json
 
     return json.loads(json.dumps(x, default=str))
-
-
-def _open_trajectory(path: str | Path, atoms: Atoms, keep_through: int | None):
-    """A trajectory to write; on resume, cut back to frames with step ≤ ``keep_through``."""
-    from ase.io.trajectory import Trajectory
-
-    path = Path(path)
-    if keep_through is None or not path.exists():
-        return Trajectory(str(path), "w", atoms)
-    kept = []
-    try:
-        with Trajectory(str(path), "r") as old:
-            for k in range(len(old)):
-                try:
-                    frame = old[k]
-                except Exception:  # a frame cut off by a kill
-                    break
-                if frame.info.get("step", -1) <= keep_through:
-                    kept.append(frame)
-    except Exception:
-        kept = []
-    from .io import atomic_path
-
-    with atomic_path(path) as tmp:
-        with Trajectory(str(tmp), "w") as new:
-            for frame in kept:
-                new.write(frame)
-    return Trajectory(str(path), "a", atoms)
-
-
-#: a bond longer than this factor times its rest length stops the run
-MAX_STRETCH = 10.0
-
-
-class RelaxDiverged(RuntimeError):
-    """A relaxation that blew up; ``atoms`` has been put back at the last good state."""
-
-
-class _Guard:
-    """Watch for NaN/Inf, flying atoms and runaway energy; remember the last good state."""
-
-    every = 10
-
-    def __init__(self, atoms: Atoms, maxstep):
-        self.atoms, self.maxstep, self.ok = atoms, maxstep, True
-        self.good = (atoms.positions.copy(), atoms.cell.array.copy(), 0)
-        self.e0 = None
-
-    def check(self, step: int) -> None:
-        calc = self.atoms.calc
-        e = calc.results.get("energy", np.nan)
-        f = calc.results.get("forces")
-        if self.e0 is None:
-            self.e0 = e
-        hint = (f"the step size (maxstep = {self.maxstep}) may be too large for this sheet, "
-                "or the metric asks for strains the lattice cannot follow")
-        if not np.isfinite(e) or f is None or not np.all(np.isfinite(f)):
-            self._fail(f"non-finite energy or forces at step {step}; {hint}")
-        if e > 100 * abs(self.e0) + len(self.atoms):
-            self._fail(f"energy rose from {self.e0:.6g} to {e:.6g} K a^3 by step {step}; {hint}")
-        if step % self.every == 0:
-            stretch = calc.max_stretch()
-            if stretch > MAX_STRETCH:
-                self._fail(f"a bond is stretched {stretch:.3g}× its rest length at step {step} "
-                           f"(atoms flying apart; limit {MAX_STRETCH}×); {hint}")
-            self.good = (self.atoms.positions.copy(), self.atoms.cell.array.copy(), step)
-
-    def _fail(self, message: str) -> None:
-        self.ok = False
-        raise RelaxDiverged(f"relaxation stopped: {message}. The last good state "
-                            f"(step {self.good[2]}) is kept")
-
-    def restore(self) -> None:
-        self.atoms.positions, self.atoms.cell = self.good[0], self.good[1]
-        self.atoms.info["step"] = self.good[2]
-
-
-class _StopRequest:
-    """While active, SIGINT and SIGTERM ask the loop to stop at the next step.
-
-    A second signal raises KeyboardInterrupt at once. Outside the main thread
-    (where Python cannot install handlers) it does nothing.
-    """
-
-    def __init__(self, enabled: bool = True):
-        self.enabled, self.requested, self.signum, self._old = enabled, False, None, {}
-
-    def __enter__(self):
-        import signal
-        import threading
-
-        if self.enabled and threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum, frame):
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested, self.signum = True, signum
-
-    def __exit__(self, *exc):
-        import signal
-
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-        self._old = {}
-        return False
-
-
-def _progress_bar(steps: int, progress: bool | None):
-    import sys
-
-    if progress is False or (progress is None and not sys.stderr.isatty()):
-        return None
-    from tqdm.auto import tqdm
-
-    return tqdm(total=steps, unit="step", desc="relax", leave=False)
-
-
-def _tick(bar, opt, target) -> None:
-    bar.update(1)
-    if opt.nsteps % 20 == 0:
-        f = target.get_forces()
-        bar.set_postfix(E=f"{target.get_potential_energy():.6g}",
-                        fmax=f"{np.sqrt((f**2).sum(axis=1)).max():.2e}")

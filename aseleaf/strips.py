@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from . import analytic, continuum, elastica
-from .lattice import ROW, strip
+from . import analytic, continuum, elastica, starts
+from .lattice import ROW
 from .metric import Linear
 from .shape import frame_positions
+from .sheet import strip
 
 __all__ = ["PaperStrip", "PAPER", "analytic_energy", "euler_lagrange", "sheet",
            "el_positions", "centre_curve", "compare"]
@@ -122,7 +123,7 @@ def compare(s: PaperStrip = PAPER, fmax: float = 1e-4, steps: int = 20_000,
         out["euler_lagrange_initial"] = {"u4": sol.u4, "phidot0": sol.phidot0, "px": sol.px}
         at.positions = el_positions(at, sol, s)
         out["lattice_energy_of_el_shape"] = float(at.get_potential_energy())
-    at.positions = analytic.sheet_start(at)
+    at.positions = starts.analytic(at)
     out["lattice_energy_of_analytic_shape"] = float(at.get_potential_energy())
     r = relax(at, fmax=fmax, steps=steps, optimizer="FIRE", initial="current",
               trajectory=trajectory, progress=progress)

@@ -208,7 +208,7 @@ def test_mesh_uses_the_lattice_triangles_with_outward_normals():
 @pytest.mark.parametrize("k_R", [0.3, 0.7, 1.0])
 def test_taper_start_is_the_axisymmetric_embedding_below_the_bound(k_R):
     """R∞k ≤ 1: every row starts at its rest radius R∞√g_xx(y), on a unit-speed meridian."""
-    from aseleaf.lattice import taper_profile
+    from aseleaf.starts import taper_profile
 
     nx, ny = 60, 12
     R_inf = nx / (2 * math.pi)
@@ -231,7 +231,7 @@ def test_taper_start_is_the_axisymmetric_embedding_below_the_bound(k_R):
 
 def test_taper_start_far_above_the_bound_is_compressed_not_stretched():
     """R∞k = 23.9 (Fig. trumpet b): r(y) ≤ R∞√g_xx(y), |dr/dy| ≤ 1; a long sheet can start."""
-    from aseleaf.lattice import taper_profile
+    from aseleaf.starts import taper_profile
 
     nx, ny = 300, 60
     metric = M.Inverse(0.5)
@@ -252,13 +252,17 @@ def test_taper_start_far_above_the_bound_is_compressed_not_stretched():
 
 
 def test_taper_start_rejects_strips_and_unknown_starts():
-    from aseleaf.lattice import taper_positions
+    from aseleaf.starts import taper
 
-    with pytest.raises(InputError, match="'cylinder' or 'taper'"):
+    with pytest.raises(InputError, match="valid starts are flat, analytic, taper, waves"):
         aseleaf.cylinder(12, 3, "1", start="cone")
+    with pytest.raises(InputError, match="called 'flat'"):
+        aseleaf.cylinder(12, 3, "1", start="cylinder")
     at = aseleaf.strip(12, 3, "1", period=12)
     with pytest.raises(InputError, match="for cylinders"):
-        taper_positions(at.calc.lattice)
+        taper(at)
+    with pytest.raises(InputError, match="'taper' start is for cylinders.*starts for it: flat"):
+        aseleaf.strip(12, 3, "1", start="taper")
 
 
 def test_buckle_history_follows_the_relaxation():

@@ -1,4 +1,4 @@
-"""Starting shapes: rows at their rest lengths (row_rest_lengths, wave_positions)."""
+"""Starting shapes: rows at their rest lengths (row_rest_lengths, the waves start)."""
 
 import math
 
@@ -8,7 +8,8 @@ import pytest
 import aseleaf
 from aseleaf import metric as M
 from aseleaf.errors import InputError
-from aseleaf.lattice import row_rest_lengths, wave_positions
+from aseleaf.lattice import row_rest_lengths
+from aseleaf.starts import waves
 
 FIG1 = M.Exponentials([(0.7, 12.0), (0.3, 36.0)])
 
@@ -44,7 +45,7 @@ def test_wave_start_puts_every_row_at_its_rest_length(modes):
     metric = M.Exponentials([(0.7, 4.0), (0.3, 12.0)])  # rows from 3λ down to 0.27λ
     at = aseleaf.strip(nx, ny, metric, period=period, origin="edge", noise=0)
     lat = at.calc.lattice
-    at.positions = wave_positions(lat, modes, seed=2)
+    at.positions = waves(at, modes=modes, seed=2)
     along_x, u_b, r_b = _x_bonds(at)
     y_k, length_k, row_i = row_rest_lengths(lat)
     row_b = row_i[lat.i_b]
@@ -62,10 +63,9 @@ def test_wave_start_puts_every_row_at_its_rest_length(modes):
 
 def test_wave_start_is_periodic_and_seeded():
     at = aseleaf.strip(60, 6, FIG1, period=12.0, origin="edge", noise=0)
-    lat = at.calc.lattice
-    a = wave_positions(lat, [(2, 1.0, 10.0)], seed=0)
-    np.testing.assert_array_equal(a, wave_positions(lat, [(2, 1.0, 10.0)], seed=0))
-    assert np.abs(a - wave_positions(lat, [(2, 1.0, 10.0)], seed=1)).max() > 0.1
+    a = waves(at, modes=[(2, 1.0, 10.0)], seed=0)
+    np.testing.assert_array_equal(a, waves(at, modes=[(2, 1.0, 10.0)], seed=0))
+    assert np.abs(a - waves(at, modes=[(2, 1.0, 10.0)], seed=1)).max() > 0.1
     at.positions = a
     e = at.get_potential_energy()
     at.positions[:, 0] += 12.0 * np.random.default_rng(0).integers(-2, 3, len(at))
@@ -73,10 +73,10 @@ def test_wave_start_is_periodic_and_seeded():
 
 
 def test_wave_start_rejects_bad_input():
-    lat = aseleaf.strip(12, 3, "1", period=10.0).calc.lattice
+    at = aseleaf.strip(12, 3, "1", period=10.0)
     with pytest.raises(InputError, match="triples"):
-        wave_positions(lat, [(0, 1.0, 10.0)])
+        waves(at, modes=[(0, 1.0, 10.0)])
     with pytest.raises(InputError, match="triples"):
-        wave_positions(lat, [])
+        waves(at, modes=[])
     with pytest.raises(InputError, match="x-periodic strips"):
-        wave_positions(aseleaf.strip(12, 3, "1").calc.lattice, [(1, 1.0, 1.0)])
+        waves(aseleaf.strip(12, 3, "1"), modes=[(1, 1.0, 1.0)])

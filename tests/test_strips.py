@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from aseleaf import analytic, paper, strips
+from aseleaf import analytic, paper, starts, strips
 from aseleaf.cli import main
 
 
@@ -38,7 +38,7 @@ def test_euler_lagrange_shape_on_the_lattice_is_periodic():
 
 def test_centre_curve_of_the_analytic_start_follows_l_theta():
     at = strips.sheet()
-    at.positions = analytic.sheet_start(at)
+    at.positions = starts.analytic(at)
     c = strips.centre_curve(at)
     theta = (np.arange(len(c)) + 0.25) / strips.PAPER.R
     l_ref = analytic.oscillating_solution(theta, analytic.omega(4 / 3), strips.PAPER.R).l_m3

@@ -12,8 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .. import plots, strips
-from ..analytic import sheet_start
+from .. import plots, starts, strips
 from ..relax import relax
 
 
@@ -23,15 +22,15 @@ def make(out: Path, quick: bool = False) -> dict:
     one = strips.sheet()
     r1 = relax(one, fmax=fmax, steps=steps, initial="analytic", progress=False)
     long_wave = strips.euler_lagrange(s3, waves=1)
-    starts = {"three short waves": lambda at: sheet_start(at, n_periods=3),
+    shapes = {"three short waves": lambda at: starts.analytic(at, n_periods=3),
               "one long Euler-Lagrange wave": lambda at: strips.el_positions(at, long_wave, s3)}
     if not quick:
-        starts["flat + noise"] = None
+        shapes["flat + noise"] = None
     summary = {"one_period": r1.todict(), "three_times_one_period": 3 * r1.energy,
                "euler_lagrange_long_wave": long_wave.to_dict(),
                "paper": {"composite": 4.08, "three_times_one_period": 3 * 1.37}, "runs": {}}
     files, best = [], None
-    for label, start in starts.items():
+    for label, start in shapes.items():
         at = strips.sheet(s3)
         if start is not None:
             at.positions = start(at)

@@ -10,8 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import plots, strips
-from ..analytic import sheet_start
+from .. import plots, starts, strips
 
 
 def make(out: Path, quick: bool = False) -> dict:
@@ -21,7 +20,7 @@ def make(out: Path, quick: bool = False) -> dict:
     at, sol = res.pop("_atoms"), res.pop("_solution")
     curves = {"direct minimisation": strips.centre_curve(at)}
     start = at.copy()
-    start.positions = sheet_start(at)
+    start.positions = starts.analytic(at)
     curves["analytic, Eq. vectors"] = strips.centre_curve(start)
     start.positions = strips.el_positions(at, sol)
     curves["Euler–Lagrange, Eq. VAR4"] = strips.centre_curve(start)

@@ -1,0 +1,257 @@
+"""The plumbing of one relaxation loop: trajectory, checkpoint, guard, signals, progress.
+
+:class:`Run` wraps an ASE optimizer's ``irun`` loop. It writes a trajectory
+frame every ``traj_interval`` steps and the last, saves checkpoints (every
+``checkpoint_interval`` steps or ``checkpoint_seconds``, and at the end),
+records (step, energy, fmax) every :data:`HISTORY_EVERY` steps, watches for a
+blow-up (:class:`Guard`), turns SIGINT/SIGTERM into a clean stop at the next
+step (:class:`StopRequest`) and shows progress: a tqdm bar on a terminal, a
+line on stderr every :data:`PROGRESS_SECONDS` otherwise.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from ase import Atoms
+
+from . import checkpoint as _checkpoint
+from .calculator import fmax as _fmax
+from .errors import RelaxDiverged
+from .io import AtomicPath
+
+__all__ = ["Run", "Guard", "StopRequest", "MAX_STRETCH", "HISTORY_EVERY", "PROGRESS_SECONDS"]
+
+#: a bond longer than this factor times its rest length stops the run
+MAX_STRETCH = 10.0
+#: steps between rows of a run's (step, energy, fmax) history
+HISTORY_EVERY = 10
+#: seconds between progress lines when stderr is not a terminal
+PROGRESS_SECONDS = 30.0
+
+
+class Guard:
+    """Watch for NaN/Inf, flying atoms and runaway energy; remember the last good state."""
+
+    every = 10
+
+    def __init__(self, atoms: Atoms, maxstep: float | None):
+        self.atoms, self.maxstep, self.ok = atoms, maxstep, True
+        self.good = (atoms.positions.copy(), atoms.cell.array.copy(), 0)
+        self.e0: float | None = None
+
+    def check(self, step: int) -> None:
+        calc = self.atoms.calc
+        e = calc.results.get("energy", np.nan)
+        f = calc.results.get("forces")
+        if self.e0 is None:
+            self.e0 = e
+        hint = (f"the step size (maxstep = {self.maxstep}) may be too large for this sheet, "
+                "or the metric asks for strains the lattice cannot follow")
+        if not np.isfinite(e) or f is None or not np.all(np.isfinite(f)):
+            self._fail(f"non-finite energy or forces at step {step}; {hint}")
+        if e > 100 * abs(self.e0) + len(self.atoms):
+            self._fail(f"energy rose from {self.e0:.6g} to {e:.6g} K a^3 by step {step}; {hint}")
+        if step % self.every == 0:
+            stretch = calc.max_stretch()
+            if stretch > MAX_STRETCH:
+                self._fail(f"a bond is stretched {stretch:.3g}× its rest length at step {step} "
+                           f"(atoms flying apart; limit {MAX_STRETCH}×); {hint}")
+            self.good = (self.atoms.positions.copy(), self.atoms.cell.array.copy(), step)
+
+    def _fail(self, message: str) -> None:
+        self.ok = False
+        raise RelaxDiverged(f"relaxation stopped: {message}. The last good state "
+                            f"(step {self.good[2]}) is kept")
+
+    def restore(self) -> None:
+        self.atoms.positions, self.atoms.cell = self.good[0], self.good[1]
+        self.atoms.info["step"] = self.good[2]
+
+
+class StopRequest:
+    """While active, SIGINT and SIGTERM ask the loop to stop at the next step.
+
+    A second signal raises KeyboardInterrupt at once. Outside the main thread
+    (where Python cannot install handlers) it does nothing.
+    """
+
+    def __init__(self, enabled: bool = True):
+        self.enabled, self.requested, self.signum, self._old = enabled, False, None, {}
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if self.enabled and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested, self.signum = True, signum
+
+    def __exit__(self, *exc):
+        import signal
+
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+        return False
+
+
+def open_trajectory(path: str | Path, atoms: Atoms, keep_through: int | None):
+    """A trajectory to write; on resume, cut back to frames with step ≤ ``keep_through``."""
+    from ase.io.trajectory import Trajectory
+
+    path = Path(path)
+    if keep_through is None or not path.exists():
+        return Trajectory(str(path), "w", atoms)
+    kept = []
+    try:
+        with Trajectory(str(path), "r") as old:
+            for k in range(len(old)):
+                try:
+                    frame = old[k]
+                except Exception:  # a frame cut off by a kill
+                    break
+                if frame.info.get("step", -1) <= keep_through:
+                    kept.append(frame)
+    except Exception:
+        kept = []
+    with AtomicPath(path) as tmp:
+        with Trajectory(str(tmp), "w") as new:
+            for frame in kept:
+                new.write(frame)
+    return Trajectory(str(path), "a", atoms)
+
+
+class _Progress:
+    """A tqdm bar on a terminal; otherwise a line on stderr every PROGRESS_SECONDS."""
+
+    def __init__(self, total: int, start: int, enabled: bool | None):
+        self.total, self.start, self.bar = total, start, None
+        self.enabled = enabled is not False
+        self.t0 = self.last = time.perf_counter()
+        if enabled is True or (enabled is None and sys.stderr.isatty()):
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total - start, unit="step", desc="relax", leave=False)
+
+    def tick(self, step: int, energy: float, fmax: float | None) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
+            if fmax is not None:
+                self.bar.set_postfix(E=f"{energy:.6g}", fmax=f"{fmax:.2e}")
+            return
+        now = time.perf_counter()
+        if self.enabled and now - self.last >= PROGRESS_SECONDS and fmax is not None:
+            rate = (step - self.start) / max(now - self.t0, 1e-9)
+            print(f"relax: step {step}/{self.total}  E {energy:.8g}  fmax {fmax:.3e}  "
+                  f"{rate:.1f} steps/s", file=sys.stderr, flush=True)
+            self.last = now
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class Run:
+    """The loop of one relaxation, its files and its safety nets (see the module docstring).
+
+    ``saved`` is a loaded checkpoint to continue from (or None): its step,
+    history and the trajectory up to its step are kept.
+    """
+
+    def __init__(self, atoms: Atoms, target, opt, *, steps: int, trajectory=None,
+                 traj_interval: int = 100, checkpoint=None, checkpoint_interval: int = 500,
+                 checkpoint_seconds: float | None = 300.0, meta: dict[str, Any] | None = None,
+                 progress: bool | None = None, handle_signals: bool = True,
+                 maxstep: float | None = None, saved: dict[str, Any] | None = None):
+        self.atoms, self.target, self.opt, self.steps = atoms, target, opt, steps
+        self.start_step = int(saved["step"]) if saved else 0
+        self.history = [list(r) for r in saved["history"]] if saved else []
+        self.traj_path, self.interval = trajectory, max(1, int(traj_interval))
+        self.checkpoint, self.meta = checkpoint, meta or {}
+        self.checkpoint_interval = max(1, int(checkpoint_interval))
+        self.checkpoint_seconds = checkpoint_seconds
+        self.guard, self.stop = Guard(atoms, maxstep), StopRequest(handle_signals)
+        self.progress_flag, self.traj, self.converged = progress, None, False
+        self.resumed = saved is not None
+        if saved is not None:
+            _checkpoint.restore_optimizer_state(opt, saved["optimizer"])
+        opt.nsteps = self.start_step
+
+    def __enter__(self) -> Run:
+        self.stop.__enter__()
+        if self.traj_path is not None:
+            self.traj = open_trajectory(self.traj_path, self.atoms, keep_through=self.start_step
+                                        if self.resumed else None)
+            self.opt.attach(self.write_frame, interval=self.interval)
+        self.progress = _Progress(self.steps, self.start_step, self.progress_flag)
+        return self
+
+    def write_frame(self, step: int | None = None) -> None:
+        self.atoms.info["step"] = int(self.opt.nsteps if step is None else step)
+        self.traj.write(self.atoms)
+
+    def save_checkpoint(self, finished: bool = False) -> None:
+        _checkpoint.save(self.checkpoint, step=self.opt.nsteps, positions=self.atoms.positions,
+                         cell=self.atoms.cell.array, opt=self.opt, meta=self.meta,
+                         orig_cell=getattr(self.target, "orig_cell", None),
+                         target_steps=self.steps, history=self.history, finished=finished)
+
+    def _record(self, n: int) -> float | None:
+        """Append (step, energy, fmax) every HISTORY_EVERY steps; the fmax, or None."""
+        if n % HISTORY_EVERY and n != self.start_step:
+            return None
+        res = self.atoms.calc.results
+        f = _fmax(res["forces"])
+        if not self.history or self.history[-1][0] < n:
+            self.history.append([n, float(res["energy"]), f])
+        return f
+
+    def loop(self, fmax: float) -> bool:
+        """Run the optimizer to ``fmax`` or the step budget; whether it converged."""
+        last_save = time.perf_counter()
+        for converged in self.opt.irun(fmax=fmax, steps=max(0, self.steps - self.start_step)):
+            n = self.opt.nsteps
+            self.guard.check(n)
+            f = self._record(n)
+            self.converged = bool(converged)
+            if converged or self.stop.requested:
+                break
+            self.progress.tick(n, float(self.atoms.calc.results["energy"]), f)
+            if self.checkpoint is not None and n > self.start_step and (
+                    n % self.checkpoint_interval == 0 or (
+                        self.checkpoint_seconds is not None
+                        and time.perf_counter() - last_save > self.checkpoint_seconds)):
+                self.save_checkpoint()
+                last_save = time.perf_counter()
+        return self.converged
+
+    def __exit__(self, exc_type, exc, tb):
+        self.progress.close()
+        if isinstance(exc, RelaxDiverged):
+            self.guard.restore()
+            if self.traj is not None:
+                self.write_frame(step=self.guard.good[2])
+        n = int(self.opt.nsteps)
+        if exc_type is None:
+            res = self.atoms.calc.results
+            if "forces" in res and (not self.history or self.history[-1][0] < n):
+                self.history.append([n, float(res["energy"]), _fmax(res["forces"])])
+        if self.traj is not None:
+            if exc_type is None and n % self.interval != 0 and self.guard.ok:
+                self.write_frame()  # the last step was not written
+            self.traj.close()
+        if exc_type is None and self.checkpoint is not None:
+            self.save_checkpoint(finished=self.converged or n >= self.steps)
+        self.stop.__exit__(exc_type, exc, tb)
+        return False

@@ -1,0 +1,182 @@
+"""Sheets as ASE Atoms: :func:`strip`, :func:`cylinder` and :func:`load`.
+
+A sheet is an :class:`ase.Atoms` with a :class:`~aseleaf.calculator.LeafCalculator`
+attached, atoms ordered layer, row, column (:mod:`aseleaf.lattice`), the
+material coordinates kept as the per-atom array ``"material"`` and the layer
+index as the tags. Like :mod:`ase.build`, the builders return the ideal shape
+(no noise) unless asked otherwise; the starting shapes, noisy or not, come
+from the registry in :mod:`aseleaf.starts`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from ase import Atoms
+
+from . import starts
+from .calculator import LeafCalculator
+from .errors import InputError
+from .io import read_frames
+from .lattice import SheetSpec
+from .metric import Metric, from_dict, parse
+
+__all__ = ["strip", "cylinder", "load", "make_sheet"]
+
+
+def _cell(spec: SheetSpec, X_i3: np.ndarray) -> np.ndarray:
+    """The cell: cell[0,0] = λ for an x-periodic strip; y and z lengths only enclose the sheet."""
+    span = np.ptp(X_i3, axis=0) + 10 * spec.a
+    width = max(span[1], span[2])
+    if spec.geometry == "cylinder":
+        d = spec.material_length / math.pi + 10 * spec.a
+        return np.diag([d, d, span[1]])
+    length = spec.period if spec.period is not None else span[0]
+    return np.diag([length, width, width])
+
+
+def make_sheet(spec: SheetSpec, metric: Metric | dict | str, K: float = 1.0,
+               start: str = "flat", noise: float = 0.0, seed: int | None = 0,
+               **options) -> Atoms:
+    """Atoms for ``spec`` under ``metric``, calculator attached, in the shape of ``start``.
+
+    ``start`` names a shape of :mod:`aseleaf.starts` (``noise``, ``seed`` and
+    ``options`` are its options); the default is the ideal flat sheet.
+    """
+    metric = parse(metric) if isinstance(metric, str) else from_dict(metric)
+    bad = starts.problems(start, spec, metric, {k: v for k, v in options.items()})
+    if bad:
+        raise InputError("; ".join(bad))
+    calc = LeafCalculator(sheet=spec.todict(), metric=metric.todict(), K=K)
+    lat = calc.lattice
+    atoms = Atoms(
+        symbols=["C"] * len(lat.material_i3),
+        positions=lat.material_i3,
+        cell=_cell(spec, lat.material_i3),
+        pbc=[spec.geometry == "strip" and spec.period is not None, False, False],
+        tags=lat.layer_i,
+    )
+    atoms.set_array("material", lat.material_i3)
+    atoms.calc = calc
+    atoms.positions = starts.positions(atoms, start, noise=noise, seed=seed, **options)
+    return atoms
+
+
+def strip(nx: int, ny: int, metric: Metric | dict | str, period: float | None = None,
+          layers: int = 2, origin: str = "center", a: float = 1.0, K: float = 1.0,
+          start: str = "flat", noise: float = 0.0, seed: int | None = 0, **options) -> Atoms:
+    """A strip nx atoms long, ny rows wide, ``layers`` layers thick (Sec. III).
+
+    Parameters
+    ----------
+    nx, ny, layers : int
+        Atoms per row (≥ 3), rows (≥ 2) and layers (≥ 2).
+    metric : Metric, dict or str
+        The imposed metric; a string is √g_xx(x, y) (:func:`aseleaf.metric.parse`).
+    period : float, optional
+        The x period λ = cell[0, 0]: the material length L = nx·a is held at
+        the horizontal distance λ (Eq. `constraint2`). None: free ends.
+    origin : {"center", "edge"}
+        Where material y = 0 sits: the centre line (Eq. `center`) or the lowest row.
+    a, K : float
+        Nearest-neighbour distance and the modulus 𝒦 of Eq. `energy2`.
+    start : str
+        A starting shape of :mod:`aseleaf.starts` (flat, analytic, waves);
+        ``noise`` (units of a), ``seed`` and ``options`` are passed to it.
+        The default is the ideal flat strip, compressed uniformly into λ.
+
+    Returns
+    -------
+    ase.Atoms
+        The sheet, :class:`~aseleaf.calculator.LeafCalculator` attached, with
+        rest lengths² Δ·g·Δ on every nearest-neighbour bond:
+
+        .. math:: E = \\frac{\\mathcal{K}}{2a}\\sum_{\\langle ij\\rangle}
+                  \\left[|u_j - u_i|^2 - \\Delta_{ij}\\cdot g\\cdot\\Delta_{ij}\\right]^2
+
+    Raises
+    ------
+    InputError
+        For a bad size, period, origin, metric (not positive definite on the
+        sheet) or a start that does not apply.
+    """
+    spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="strip", period=period,
+                     origin=origin, a=a)
+    return make_sheet(spec, metric, K=K, start=start, noise=noise, seed=seed, **options)
+
+
+def cylinder(nx: int, ny: int, metric: Metric | dict | str, layers: int = 2,
+             origin: str = "edge", a: float = 1.0, K: float = 1.0, start: str = "flat",
+             noise: float = 0.0, seed: int | None = 0, **options) -> Atoms:
+    """The sheet closed on itself in x: circumference nx·a, radius R∞ = nx·a/2π (Sec. II).
+
+    Parameters
+    ----------
+    nx, ny, layers, metric, a, K
+        As for :func:`strip`; the last column is bonded to the first and no
+        periodic cell is used. The axis is z, material y runs along it.
+    origin : {"edge", "center"}
+        With ``"edge"`` y = 0 is the rim, where Eq. `G-B6`,
+        :math:`|R_\\infty\\,\\partial_y\\sqrt{g_{xx}}| \\le 1`, is taken.
+    start : {"flat", "taper"}
+        ``"flat"``: the cylinder of radius R∞. ``"taper"``: the surface of
+        revolution of radius ≈ R∞√g_xx(y) (:func:`aseleaf.starts.taper`),
+        which long sheets need: on the cylinder their narrow end starts
+        stretched many times its rest length. ``noise`` (radial, units of a)
+        and ``seed`` go to the start.
+
+    Returns
+    -------
+    ase.Atoms
+        The cylinder with its :class:`~aseleaf.calculator.LeafCalculator`.
+    """
+    if start == "cylinder":
+        raise InputError("start='cylinder' is called 'flat' (the sheet rolled onto the "
+                         "cylinder of radius R∞); valid starts for a cylinder are 'flat' and "
+                         "'taper'")
+    spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="cylinder", origin=origin, a=a)
+    return make_sheet(spec, metric, K=K, start=start, noise=noise, seed=seed, **options)
+
+
+def load(path: str | Path, index: int = -1) -> Atoms:
+    """Frame ``index`` of a trajectory written by aseleaf, with its LeafCalculator rebuilt.
+
+    Parameters
+    ----------
+    path : str or Path
+        An ASE trajectory whose frames carry the LeafCalculator's parameters
+        (sheet and metric): any frame written with the calculator attached,
+        by :func:`aseleaf.relax` or by plain ``ase.io.write``.
+    index : int
+        The frame (default the last).
+
+    Returns
+    -------
+    ase.Atoms
+        The frame with a live :class:`~aseleaf.calculator.LeafCalculator`
+        (``ase.io.read`` gives a SinglePointCalculator, which cannot evaluate
+        a moved sheet), ready to relax further or evaluate.
+
+    Raises
+    ------
+    InputError
+        For a missing, corrupt or foreign file, or a frame whose atom count
+        does not match its sheet.
+    """
+    atoms, _ = read_frames(path, index)
+    calc = atoms.calc
+    params = getattr(calc, "parameters", None) or {}
+    if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
+        raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
+                         "LeafCalculator sheet and metric")
+    new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
+                         K=params.get("K", 1.0))
+    if len(atoms) != len(new.lattice.material_i3):
+        raise InputError(f"{str(path)!r}: {len(atoms)} atoms do not match its sheet "
+                         f"({len(new.lattice.material_i3)} atoms)")
+    atoms.calc = new
+    if "material" not in atoms.arrays:
+        atoms.set_array("material", new.lattice.material_i3)
+    return atoms

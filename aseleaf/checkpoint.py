@@ -79,7 +79,7 @@ def restore_optimizer_state(opt, state: dict[str, Any]) -> None:
 
 def save(path: str | Path, *, step: int, positions, cell, opt, meta: dict[str, Any],
          orig_cell=None, target_steps: int | None = None, history=(),
-         finished: bool = False) -> None:
+         finished: bool = False, wall_s: float = 0.0) -> None:
     """Write a checkpoint atomically. ``meta`` must match on resume; ``target_steps`` need not.
 
     ``history`` holds rows (step, energy, fmax) of the run so far; ``finished``
@@ -87,7 +87,8 @@ def save(path: str | Path, *, step: int, positions, cell, opt, meta: dict[str, A
     """
     state = optimizer_state(opt)
     header = {"format": FORMAT, "step": int(step), "meta": meta, "target_steps": target_steps,
-              "finished": bool(finished), "scalars": state["scalars"], "lists": state["lists"],
+              "finished": bool(finished), "wall_s": float(wall_s),
+              "scalars": state["scalars"], "lists": state["lists"],
               "optimizer_arrays": sorted(state["arrays"])}
     payload = {"header": np.array(json.dumps(header, default=jsonable)),
                "positions": np.asarray(positions), "cell": np.asarray(cell),
@@ -114,6 +115,7 @@ def load(path: str | Path) -> dict[str, Any]:
             out = {"step": header["step"], "meta": header["meta"],
                    "target_steps": header.get("target_steps"),
                    "finished": header.get("finished", False),
+                   "wall_s": header.get("wall_s", 0.0),
                    "history": z["history"].tolist() if "history" in z.files else [],
                    "positions": z["positions"],
                    "cell": z["cell"], "orig_cell": z["orig_cell"] if "orig_cell" in z.files

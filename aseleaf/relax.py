@@ -42,8 +42,9 @@ class RelaxResult:
     """What a relaxation reached. ``energy`` in 𝒦a³; ``fmax`` the largest atomic force.
 
     ``history`` holds rows (step, energy, fmax) every
-    :data:`aseleaf.run.HISTORY_EVERY` steps and at the last, over the whole
-    run, resumed parts included.
+    :data:`aseleaf.run.HISTORY_EVERY` steps and at the last, and
+    ``wall_s_total`` the wall time, over the whole run, resumed parts included
+    (``wall_s`` is this call's).
     """
 
     energy: float
@@ -59,6 +60,7 @@ class RelaxResult:
     interrupted: bool = False
     atoms: Atoms | None = field(default=None, repr=False)
     history: list[list[float]] = field(default_factory=list, repr=False)
+    wall_s_total: float = 0.0
 
     def todict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -236,7 +238,8 @@ def relax(
         steps=int(opt.nsteps), converged=run.converged, wall_s=time.perf_counter() - t0,
         period=float(atoms.cell[0, 0]) if atoms.pbc[0] else None, n_atoms=len(atoms),
         n_bonds=atoms.calc.lattice.n_bonds, optimizer=optimizer, initial=label,
-        interrupted=run.stop.requested, atoms=atoms, history=run.history)
+        interrupted=run.stop.requested, atoms=atoms, history=run.history,
+        wall_s_total=run.wall_s_total)
 
 
 def diff(a: Any, b: Any, prefix: str = ""):

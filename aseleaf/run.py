@@ -184,6 +184,8 @@ class Run:
         self.guard, self.stop = Guard(atoms, maxstep), StopRequest(handle_signals)
         self.progress_flag, self.traj, self.converged = progress, None, False
         self.resumed = saved is not None
+        self.wall_before = float(saved.get("wall_s", 0.0)) if saved else 0.0
+        self.t0 = time.perf_counter()
         if saved is not None:
             _checkpoint.restore_optimizer_state(opt, saved["optimizer"])
         opt.nsteps = self.start_step
@@ -205,7 +207,13 @@ class Run:
         _checkpoint.save(self.checkpoint, step=self.opt.nsteps, positions=self.atoms.positions,
                          cell=self.atoms.cell.array, opt=self.opt, meta=self.meta,
                          orig_cell=getattr(self.target, "orig_cell", None),
-                         target_steps=self.steps, history=self.history, finished=finished)
+                         target_steps=self.steps, history=self.history, finished=finished,
+                         wall_s=self.wall_s_total)
+
+    @property
+    def wall_s_total(self) -> float:
+        """Wall time of the whole run: this part and every part it resumed."""
+        return self.wall_before + time.perf_counter() - self.t0
 
     def _record(self, n: int) -> float | None:
         """Append (step, energy, fmax) every HISTORY_EVERY steps; the fmax, or None."""

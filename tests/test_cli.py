@@ -73,7 +73,8 @@ BAD_CONFIGS = [
     ("[sheet\nnx = 10\n", "is not valid TOML"),
     ("[metric]\nsqrt_gxx = '1'\n[relax]\noptimizer = 'BFGS'\nfree_period = true\n",
      "free_period = true needs sheet.period"),
-    ("[metric]\nsqrt_gxx = '1'\n[relax]\ninitial = 'taper'\n", "a start for cylinders"),
+    ("[metric]\nsqrt_gxx = '1'\n[relax]\ninitial = 'taper'\n",
+     "'taper' start is for cylinders, not this strip; starts for it: flat"),
 ]
 
 
@@ -145,17 +146,20 @@ def test_cli_subprocess_prints_no_traceback(tmp_path):
 
 def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch):
     """`aseleaf paper Membrane_setup` twice: the second run resumes from the saved state."""
+    from aseleaf import checkpoint
     from aseleaf.figures import membrane_setup as ms
 
     tiny = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                    chunk=20, waves=(2, 1))
+                    traj_interval=20, waves=(2, 1))
     monkeypatch.setattr(ms, "QUICK", tiny)
     args = ["paper", "Membrane_setup", "--quick", "--out", str(tmp_path)]
     assert main(args) == 0
-    state = json.loads((tmp_path / "Membrane_setup.json").read_text())
-    assert state["done"] and state["history"]
+    first = json.loads((tmp_path / "Membrane_setup_summary.json").read_text())
+    saved = checkpoint.load(tmp_path / "Membrane_setup.npz")
+    assert saved["finished"] and saved["step"] == first["steps"] and not first["resumed"]
     assert main(args) == 0
     summary = json.loads((tmp_path / "Membrane_setup_summary.json").read_text())
-    assert summary["resumed"] and summary["steps"] == state["steps"]
-    assert json.loads((tmp_path / "Membrane_setup.json").read_text()) == state  # untouched
+    assert summary["resumed"] and summary["steps"] == first["steps"]
+    assert summary["energy"] == pytest.approx(first["energy"], rel=1e-12)
+    assert checkpoint.load(tmp_path / "Membrane_setup.npz")["step"] == saved["step"]
     capsys.readouterr()

@@ -1,5 +1,7 @@
 """aseleaf.plots and the figures Membrane_setup and edge: images are written and non-empty."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -138,34 +140,38 @@ def test_paper_membrane_setup_quick(tmp_path):
     assert mid[m_slow] > 1.0 and mid[m_slow] > 0.5 * edge[m_slow]
 
 
-@pytest.mark.parametrize("start, stages", [("ramp", [1, 1, 2, 2, 2, 2]), ("waves", [2] * 4)])
+@pytest.mark.parametrize("start, stages", [("ramp", [1, 2]), ("waves", [2])])
 def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages):
-    """A run killed between chunks continues from its trajectory to the same end state."""
+    """A run stopped mid-stage resumes from the stage's checkpoint to the same end state.
+
+    FIRE's state (velocities, time step) is in the checkpoint, so the resumed
+    run follows the uninterrupted one step for step.
+    """
+    from aseleaf import checkpoint
     from aseleaf.figures import membrane_setup as ms
 
     setup = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                     chunk=10, fmax=1e-9, start=start, waves=(2, 1))
+                     traj_interval=10, fmax=1e-9, start=start, waves=(2, 1))
     whole, state = ms.run(tmp_path / "whole", setup)
     # the ramp: stage 1, then the final stage 2; waves: the final stage only
-    assert state["steps"] == 10 * len(stages) and state["done"]
+    assert state["steps"] == 40 + 20 * (len(stages) - 1) and state["done"]
     assert [h["stage"] for h in state["history"]] == stages
+    assert [row[0] for row in state["log"]][-1] == state["steps"]
 
-    calls = {"n": 0}
     real_relax = aseleaf.relax
 
-    def dying_relax(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 4:
+    def dying_relax(atoms, **kwargs):  # killed after step 10 of the final stage
+        if kwargs["checkpoint"].name == "Membrane_setup.npz":
+            real_relax(atoms, **{**kwargs, "steps": 10})
             raise KeyboardInterrupt
-        return real_relax(*args, **kwargs)
+        return real_relax(atoms, **kwargs)
 
     monkeypatch.setattr(aseleaf, "relax", dying_relax)
-    (tmp_path / "cut").mkdir()
     with pytest.raises(KeyboardInterrupt):
         ms.run(tmp_path / "cut", setup)
     monkeypatch.setattr(aseleaf, "relax", real_relax)
-    back = aseleaf.load(tmp_path / "cut" / "Membrane_setup.traj")
-    assert back.info["step"] == 30  # three chunks of 10 landed
+    saved = checkpoint.load(tmp_path / "cut" / "Membrane_setup.npz")
+    assert saved["step"] == 10
     resumed, state2 = ms.run(tmp_path / "cut", setup)
     assert state2["resumed"] and state2["steps"] == state["steps"]
     np.testing.assert_allclose(resumed.positions, whole.positions, atol=1e-10)
@@ -173,8 +179,10 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
     # a finished run is not run again; another setup in the same folder is refused
     again, state3 = ms.run(tmp_path / "cut", setup)
     assert state3["steps"] == state["steps"]
-    with pytest.raises(InputError, match="another setup"):
-        ms.run(tmp_path / "cut", ms.Setup(nx=24, ny=8, stages=3))
+    np.testing.assert_array_equal(again.positions, resumed.positions)
+    with pytest.raises(InputError, match="the run changed"):
+        ms.run(tmp_path / "cut", dataclasses.replace(setup, seed=3))
+
 
 
 def test_membrane_setup_wave_start_folds_each_term_into_its_generation():
@@ -219,19 +227,19 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
     from aseleaf.figures import membrane_setup as ms
 
     setup = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                     chunk=10, fmax=1e-9, start="ramp", waves=(2, 1))
+                     traj_interval=10, fmax=1e-9, start="ramp", waves=(2, 1))
     real_relax = aseleaf.relax
     calls = {"n": 0}
 
     def signalled_relax(*args, **kwargs):
         calls["n"] += 1
         r = real_relax(*args, **kwargs)
-        return dataclasses.replace(r, interrupted=True) if calls["n"] == 2 else r
+        return dataclasses.replace(r, interrupted=True) if calls["n"] == 1 else r
 
     monkeypatch.setattr(aseleaf, "relax", signalled_relax)
     with pytest.raises(KeyboardInterrupt, match="saved at step 20"):
         ms.run(tmp_path, setup)
-    assert calls["n"] == 2  # no third chunk after the signal
+    assert calls["n"] == 1  # no second stage after the signal
     monkeypatch.setattr(aseleaf, "relax", real_relax)
     _, state = ms.run(tmp_path, setup)
     assert state["done"] and state["steps"] == 60

@@ -23,7 +23,7 @@ How it is started. Starting flat at the full metric crushes the edge 12-fold
 in x at once, and it crumples at the lattice scale. Two starts avoid that:
 
 * ``start="waves"`` (the default): every row is laid at its rest length on
-  a curve of bounded curvature (:func:`aseleaf.lattice.wave_positions`), each
+  a curve of bounded curvature (:func:`aseleaf.starts.waves`), each
   term A e^(−y/ℓ) of the metric giving one generation of m waves per period
   with that weight, ``waves`` = (m of the fast term ℓ = 12, m of the slow
   term ℓ = 36) = (6, 2); FIRE then relaxes the sheet at the paper's metric
@@ -39,10 +39,11 @@ in x at once, and it crumples at the lattice scale. Two starts avoid that:
   form in the first stage are kept, squeezed, through all the others, so
   this start ends with one generation.
 
-Runs are resumable: every ``chunk`` steps the last frame goes to
-``Membrane_setup.traj`` (``info``: step, stage, s) and the progress to
-``Membrane_setup.json``; ``make`` continues from the last frame when they
-match the setup, so a long run can be stopped and started again.
+Runs are resumable: each stage is one :func:`aseleaf.relax` with a checkpoint
+(``Membrane_setup.npz`` for the final stage, ``Membrane_setup_stageKK.npz``
+for the ramp's others, saved every 500 steps and on a stop), and ``make``
+resumes every stage whose checkpoint is in ``out``, refusing one saved from
+another setup. FIRE's velocities and time step survive a stop.
 """
 
 from __future__ import annotations
@@ -56,9 +57,9 @@ from typing import Any
 import numpy as np
 
 from .. import mesh, plots
+from ..calculator import fmax
 from ..errors import InputError
-from ..io import atomic_path, write_json_atomic
-from ..lattice import LAYER_SHIFT, ROW, wave_positions
+from ..lattice import LAYER_SHIFT, ROW
 from ..metric import Exponentials
 
 LABEL = "Membrane_setup"
@@ -76,7 +77,7 @@ class Setup:
     stages: int = 24
     stage_steps: int = 1000
     final_steps: int = 40_000
-    chunk: int = 2000
+    traj_interval: int = 1000
     fmax: float = 1e-3
     noise: float = 0.01
     seed: int = 0
@@ -103,7 +104,7 @@ class Setup:
         return 1 if self.start == "ramp" else self.stages
 
     def wave_modes(self) -> list[tuple[int, float, float]]:
-        """(m, A, ℓ) for :func:`aseleaf.lattice.wave_positions`: one generation per term."""
+        """(m, A, ℓ) for :func:`aseleaf.starts.waves`: one generation per term."""
         return [(int(m), A, ell * self.scale) for m, (A, ell) in zip(self.waves, TERMS,
                                                                        strict=True)]
 
@@ -138,94 +139,74 @@ class Setup:
 FULL = Setup()
 #: quick: a sheet a fifth as long and a third as wide, decay lengths scaled with the width
 QUICK = Setup(nx=120, ny=20, scale=1 / 3, stages=6, stage_steps=250, final_steps=1500,
-              chunk=1000, waves=(3, 1))
+              traj_interval=100, waves=(3, 1))
 
 
-def _write_frame(atoms, path: Path) -> None:
-    from ase.io.trajectory import Trajectory
-
-    with atomic_path(path) as tmp:
-        with Trajectory(str(tmp), "w") as traj:
-            traj.write(atoms)
+def _stage_files(out: Path, setup: Setup, k: int) -> tuple[Path, Path]:
+    """(trajectory, checkpoint) of stage k; the final stage's are Membrane_setup.traj/.npz."""
+    stem = LABEL if k >= setup.stages else f"{LABEL}_stage{k:02d}"
+    return out / f"{stem}.traj", out / f"{stem}.npz"
 
 
-def _read_log(path: Path, offset: int, s: float, every: int) -> list[list[float]]:
-    """(global step, s, energy, fmax) of an ASE optimizer log, every ``every`` steps."""
-    rows = []
-    for line in path.read_text().splitlines():
-        parts = line.split()
-        if len(parts) >= 5 and parts[1].isdigit():
-            step = int(parts[1])
-            if step % every == 0:
-                rows.append([offset + step, s, float(parts[-2]), float(parts[-1])])
-    return rows
+def _sheet(setup: Setup):
+    """The sheet at the first stage's metric, in the start's shape."""
+    import aseleaf
+
+    s, period = setup.stage(setup.first_stage)
+    options = {"modes": setup.wave_modes()} if setup.start == "waves" else {}
+    return aseleaf.strip(setup.nx, setup.ny, setup.metric(s), period=period, origin="edge",
+                         start="waves" if setup.start == "waves" else "flat",
+                         noise=setup.noise, seed=setup.seed, **options)
+
+
+def _enter_stage(atoms, setup: Setup, s: float, period: float):
+    """The calculator of stage (s, period); positions scaled in x with the period."""
+    from aseleaf.calculator import LeafCalculator
+
+    atoms.positions[:, 0] *= period / atoms.cell[0, 0]
+    atoms.cell[0, 0] = period
+    sheet = dict(atoms.calc.parameters["sheet"], period=period)
+    atoms.calc = LeafCalculator(sheet=sheet, metric=setup.metric(s).todict())
+    return atoms
 
 
 def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str, Any]]:
-    """Relax (or continue relaxing) the sheet of ``setup`` in ``out``; (atoms, state)."""
+    """Relax (or continue relaxing) the sheet of ``setup`` in ``out``; (atoms, state).
+
+    Each stage is one :func:`aseleaf.relax` with its own checkpoint, resumed
+    when the checkpoint is there (a finished stage resumes to its end at once),
+    so FIRE keeps its velocities and time step across a stop. ``state`` holds
+    the steps, wall time (over every resumed part), one row per stage and the
+    log (step, s, energy, fmax) every 10 steps.
+    """
     import aseleaf
-    from aseleaf.calculator import LeafCalculator
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    traj, state_path = out / f"{LABEL}.traj", out / f"{LABEL}.json"
-    as_json = json.loads(json.dumps(asdict(setup)))  # tuples as lists, as a state file has them
-    state: dict[str, Any] = {"setup": as_json, "stage": setup.first_stage,
-                             "stage_steps": 0,
-                             "steps": 0, "wall_s": 0.0, "done": False, "history": [],
-                             "log": []}
-    if state_path.is_file() and traj.is_file():
-        old = json.loads(state_path.read_text())
-        if old.get("setup") != as_json:
-            raise InputError(f"{str(state_path)!r} holds a run of another setup "
-                             f"({old.get('setup')}); use another --out folder or remove "
-                             f"{state_path.name} and {traj.name}")
-        state = old
-        state["resumed"] = True
-        atoms = aseleaf.load(traj)
-    else:
-        s, period = setup.stage(setup.first_stage)
-        atoms = aseleaf.strip(setup.nx, setup.ny, setup.metric(s), period=period,
-                              origin="edge", noise=setup.noise, seed=setup.seed)
-        if setup.start == "waves":
-            noise_i = atoms.positions[:, 2] - atoms.arrays["material"][:, 2]
-            atoms.positions = wave_positions(atoms.calc.lattice, setup.wave_modes(),
-                                             seed=setup.seed)
-            atoms.positions[:, 2] += noise_i
-    log = out / f".{LABEL}.chunk.log"
-    while not state["done"]:
-        k = state["stage"]
+    state: dict[str, Any] = {"setup": json.loads(json.dumps(asdict(setup))), "steps": 0,
+                             "wall_s": 0.0, "resumed": False, "history": [], "log": []}
+    atoms = None
+    for k in range(setup.first_stage, setup.stages + 1):
         s, period = setup.stage(k)
-        final = k >= setup.stages
-        if state["stage_steps"] == 0 and atoms.cell[0, 0] != period:  # entering stage k
-            atoms.positions[:, 0] *= period / atoms.cell[0, 0]
-            atoms.cell[0, 0] = period
-        sheet = dict(atoms.calc.parameters["sheet"], period=period)
-        atoms.calc = LeafCalculator(sheet=sheet, metric=setup.metric(s).todict())
-        limit = setup.final_steps if final else setup.stage_steps
-        log.unlink(missing_ok=True)
-        r = aseleaf.relax(atoms, fmax=setup.fmax, steps=max(0, min(setup.chunk, limit
-                          - state["stage_steps"])), optimizer="FIRE", logfile=log,
+        atoms = _sheet(setup) if atoms is None else _enter_stage(atoms, setup, s, period)
+        traj, ckpt = _stage_files(out, setup, k)
+        resume = ckpt.is_file()
+        r = aseleaf.relax(atoms, fmax=setup.fmax, steps=setup.final_steps if k >= setup.stages
+                          else setup.stage_steps, optimizer="FIRE", trajectory=traj,
+                          traj_interval=setup.traj_interval, checkpoint=ckpt, resume=resume,
+                          meta={"figure": LABEL, "setup": state["setup"], "stage": k},
                           progress=progress)
-        if log.is_file():
-            state["log"] += _read_log(log, state["steps"], s, every=10)
-            log.unlink()
+        state["resumed"] |= resume
+        state["log"] += [[state["steps"] + st, s, e, f] for st, e, f in r.history]
         state["steps"] += r.steps
-        state["stage_steps"] += r.steps
-        state["wall_s"] += r.wall_s
+        state["wall_s"] += r.wall_s_total
         state["history"].append({"stage": k, "s": s, "period": period, "steps": state["steps"],
-                                 "energy": r.energy, "fmax": r.fmax, "wall_s": r.wall_s})
-        if r.converged or state["stage_steps"] >= limit:
-            if final:
-                state["done"], state["converged"] = True, bool(r.converged)
-            else:
-                state["stage"], state["stage_steps"] = k + 1, 0
-        atoms.info.update(step=state["steps"], stage=k, s=s)
-        _write_frame(atoms, traj)
-        write_json_atomic(state_path, state)
-        if r.interrupted:  # SIGINT/SIGTERM: the state is saved, stop here
+                                 "energy": r.energy, "fmax": r.fmax, "wall_s": r.wall_s_total,
+                                 "converged": r.converged})
+        if r.interrupted:  # SIGINT/SIGTERM: the checkpoint is saved, stop here
             raise KeyboardInterrupt(f"saved at step {state['steps']}; run again to resume")
-    return aseleaf.load(traj), state
+    state["done"], state["converged"] = True, bool(r.converged)
+    return atoms, state
 
 
 def waves(atoms, rows: tuple[int, ...] | None = None, top: int = 3) -> list[dict[str, Any]]:
@@ -314,8 +295,7 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     atoms, state = run(out, setup, progress=progress)
     files = draw(atoms, setup, out, state)
     files.append(mesh.export(atoms, out / f"{LABEL}.glb", color_by="energy"))
-    files += [out / f"{LABEL}.traj", out / f"{LABEL}.json"]
-    forces = atoms.get_forces()
+    files += list(_stage_files(out, setup, setup.stages))
     steps = state["steps"]
     return {
         "figure": LABEL, "nx": setup.nx, "ny": setup.ny, "n_atoms": len(atoms),
@@ -323,7 +303,7 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
         "edge_to_bulk": setup.ratio, "start": setup.start, "wave_numbers": list(setup.waves),
         "optimizer": "FIRE", "stages": setup.stages if setup.start == "ramp" else 1,
         "steps": steps, "energy": float(atoms.get_potential_energy()),
-        "fmax": float(np.sqrt((forces**2).sum(axis=1)).max()),
+        "fmax": fmax(atoms.get_forces()),
         "converged": bool(state.get("converged", False)), "wall_s": state["wall_s"],
         "wall_s_per_1000_steps": 1000 * state["wall_s"] / max(steps, 1),
         "resumed": bool(state.get("resumed", False)),

@@ -7,6 +7,7 @@ import pytest
 
 import aseleaf
 from aseleaf import flower as F
+from aseleaf import mesh
 from aseleaf import metric as M
 from aseleaf.errors import InputError
 from aseleaf.lattice import LAYER_GAP, ROW
@@ -192,7 +193,7 @@ def test_mesh_uses_the_lattice_triangles_with_outward_normals():
     lat = at.calc.lattice
     layer0 = (lat.layer_i[lat.i_b] == 0) & (lat.layer_i[lat.j_b] == 0)
     bonds = {frozenset(p) for p in zip(lat.i_b[layer0], lat.j_b[layer0], strict=True)}
-    faces_t3 = F.mesh_faces(nx, ny)
+    faces_t3 = mesh.faces(nx, ny, closed_seam=True)
     assert len(faces_t3) == 2 * nx * (ny - 1)
     edges = {frozenset((int(f[a]), int(f[b]))) for f in faces_t3 for a, b in ((0, 1), (1, 2),
                                                                               (2, 0))}
@@ -202,6 +203,33 @@ def test_mesh_uses_the_lattice_triangles_with_outward_normals():
     n_t3 = np.cross(v[faces_t3[:, 1]] - v[faces_t3[:, 0]], v[faces_t3[:, 2]] - v[faces_t3[:, 0]])
     centre_t3 = v[faces_t3].mean(axis=1)
     assert np.all(np.einsum("ij,ij->i", n_t3[:, :2], centre_t3[:, :2]) > 0)
+
+
+def test_gauss_bonnet_sums_come_from_mesh_faces_of_the_cylinder(at_the_bound):
+    """One mesh path: flower's sums are angle defects on mesh.faces and mesh.vertices."""
+    nx, ny, _, _, closed_seam = mesh.grid_shape(at_the_bound)
+    assert closed_seam
+    faces_f3 = mesh.faces(nx, ny, closed_seam=True)
+    grid_ji3, y_j = F.mid_surface(at_the_bound)
+    np.testing.assert_array_equal(grid_ji3.reshape(-1, 3), mesh.vertices(at_the_bound))
+    np.testing.assert_array_equal(y_j, mesh.vertices(at_the_bound, material=True)
+                                  .reshape(ny, nx, 3)[:, 0, 1])
+    theta_ji = F.angle_sums(mesh.vertices(at_the_bound), faces_f3).reshape(ny, nx)
+    gb = F.gauss_bonnet(at_the_bound)
+    assert gb.K_total == pytest.approx((2 * math.pi - theta_ji[1:-1]).sum(), abs=1e-12)
+    assert gb.kg_rim == pytest.approx((math.pi - theta_ji[0]).sum(), abs=1e-12)
+    assert gb.kg_far == pytest.approx((math.pi - theta_ji[-1]).sum(), abs=1e-12)
+    # on the analytic cylinder the same faces close up flat: no curvature anywhere
+    flat = F.gauss_bonnet(revolution_grid(nx, np.full(ny, nx / (2 * math.pi)), y_j))
+    assert abs(flat.K_total) < 1e-9 and abs(flat.kg_rim) < 1e-9 and abs(flat.kg_far) < 1e-9
+    # normals x̂ × ŷ: outward on the started cylinder, as mesh's counter-clockwise faces say
+    start = aseleaf.cylinder(nx, ny, M.Inverse(0.01), noise=0)
+    v_v3 = mesh.vertices(start)
+    n_f3 = np.cross(v_v3[faces_f3[:, 1]] - v_v3[faces_f3[:, 0]],
+                    v_v3[faces_f3[:, 2]] - v_v3[faces_f3[:, 0]])
+    assert np.all(np.einsum("ij,ij->i", n_f3[:, :2], v_v3[faces_f3].mean(axis=1)[:, :2]) > 0)
+    rim = F.rim_curve(start)
+    assert np.all(np.einsum("ij,ij->i", rim.normal_r3[:, :2], rim.points_r3[:, :2]) > 0)
 
 
 # --- the tapered start --------------------------------------------------------------------------

@@ -1,0 +1,114 @@
+"""Relaxing a flower through its buckling (Sec. II, Fig. `trumpet`), its rim watched stage by stage.
+
+A cylinder beyond the Gauss–Bonnet bound (Eq. `G-B6`) relaxes through an
+instability: the rim first chooses a number of waves, which then coarsen.
+:func:`buckle` records :func:`aseleaf.rim.rim_measures` along the way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from ase import Atoms
+
+from .cylinder_grid import cylinder_sheet
+from .errors import InputError
+from .rim import rim_measures
+
+__all__ = ["STAGES", "Buckling", "buckle"]
+
+#: FIRE from the started cylinder to fmax 1e-3 (capped), LBFGS to finish the same fmax, then
+#: LBFGS to 1e-4: the "deep" stage, along which a strongly buckled rim keeps coarsening.
+STAGES = (("FIRE", 1e-3, 40_000), ("LBFGS", 1e-3, 20_000), ("LBFGS", 1e-4, 20_000))
+
+
+@dataclass
+class Buckling:
+    """How a cylinder relaxed (:func:`buckle`): its stages, the onset of ripples, a history.
+
+    ``stages`` holds each stage's :class:`~aseleaf.relax.RelaxResult` fields
+    plus the rim at its end (:func:`~aseleaf.rim.rim_measures`: ripples,
+    dominant_mode, amplitude, rim_radius, height_ptp). ``history`` has one row
+    per recorded frame: step (counted over all stages), stage index, optimizer,
+    energy, fmax, ripples, amplitude (max |rim signal|, units of a), rim_radius.
+    ``onset_step`` is the first recorded step with ripples and an amplitude of
+    at least ``onset_amplitude`` (None if never), ``onset_ripples`` the count
+    there: the waves the instability chose before they coarsen.
+    """
+
+    stages: list[dict[str, Any]]
+    history: list[dict[str, Any]]
+    onset_step: int | None
+    onset_ripples: int
+    wall_s: float
+
+    @property
+    def steps(self) -> int:
+        return sum(s["steps"] for s in self.stages)
+
+    def todict(self) -> dict[str, Any]:
+        return {"stages": self.stages, "history": self.history, "onset_step": self.onset_step,
+                "onset_ripples": self.onset_ripples, "wall_s": self.wall_s,
+                "steps": self.steps}
+
+
+def buckle(atoms: Atoms, stages=STAGES, trajectories=None, every: int = 100,
+           onset_amplitude: float = 0.3) -> Buckling:
+    """Relax a cylinder stage by stage and watch its rim (default :data:`STAGES`).
+
+    ``stages`` is a sequence of (optimizer, fmax, steps); each starts where
+    the last ended. Every ``every`` steps a frame is written and its rim
+    measured; ``trajectories`` (one path per stage, or None for scratch
+    files) keeps them, each loadable by :func:`aseleaf.load`. ``atoms`` is
+    left at the end of the last stage.
+    """
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from ase.io import read
+
+    from .relax import relax
+
+    sheet, _ = cylinder_sheet(atoms)
+    stages = [tuple(st) for st in stages]
+    if not stages or any(len(st) != 3 for st in stages):
+        raise InputError(f"stages must be (optimizer, fmax, steps) triples, got {stages!r}")
+    if trajectories is not None and len(trajectories) != len(stages):
+        raise InputError(f"give one trajectory per stage ({len(stages)}), got "
+                         f"{len(trajectories)}")
+    a = sheet.get("a", 1.0)
+    t0 = time.perf_counter()
+    done, history, offset = [], [], 0
+    scratch = atoms.copy()
+    scratch.calc = atoms.calc
+    with tempfile.TemporaryDirectory(prefix="aseleaf-buckle-") as tmp:
+        for k, (name, f, n) in enumerate(stages):
+            path = Path(tmp) / f"stage{k}.traj" if trajectories is None else Path(trajectories[k])
+            r = relax(atoms, fmax=f, steps=n, optimizer=name, trajectory=path,
+                      traj_interval=every, progress=False)
+            if r.interrupted:  # SIGINT/SIGTERM: do not go on to the next stage
+                raise KeyboardInterrupt(f"stopped in stage {k} ({name}) at step {r.steps}")
+            marks = list(range(0, r.steps + 1, every))
+            if marks[-1] != r.steps:
+                marks.append(r.steps)
+            # a later stage starts where the one before ended: skip its first frame
+            for m, frame in list(zip(marks, read(path, ":"), strict=True))[(1 if k else 0):]:
+                scratch.positions = frame.positions
+                row = rim_measures(scratch)
+                history.append({"step": offset + m, "stage": k, "optimizer": name,
+                                "energy": float(frame.get_potential_energy()),
+                                "fmax": float(np.linalg.norm(frame.get_forces(), axis=1).max()),
+                                "ripples": row["ripples"], "amplitude": row["amplitude"],
+                                "rim_radius": row["rim_radius"]})
+            offset += r.steps
+            scratch.positions = atoms.positions
+            done.append({**r.todict(), **rim_measures(scratch)})
+    onset = next((h for h in history
+                  if h["amplitude"] >= onset_amplitude * a and h["ripples"] > 0), None)
+    return Buckling(stages=done, history=history,
+                    onset_step=None if onset is None else onset["step"],
+                    onset_ripples=0 if onset is None else onset["ripples"],
+                    wall_s=time.perf_counter() - t0)

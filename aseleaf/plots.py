@@ -1,6 +1,8 @@
 """Pictures of sheets with matplotlib's Agg backend (no display): PNG and PDF.
 
-* :func:`render_sheet` — a lit 3-D view of the mid-surface (Fig. `Membrane_setup`, upper);
+* :func:`render_sheet` — a lit 3-D view of the mid-surface (Fig. `Membrane_setup`, upper;
+  Fig. `trumpet`, in the frame of the cylinder's axis), the one 3-D renderer of every
+  figure, built from :func:`sheet_surface`, :func:`shaded_triangles` and :func:`shade`;
 * :func:`material_plane` — the sheet in its material coordinates, coloured by height
   or energy (Fig. `Membrane_setup`, lower panel);
 * :func:`convergence` — energy and fmax against optimizer step of a trajectory.
@@ -24,7 +26,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["FORMATS", "render_sheet", "material_plane", "convergence", "save", "new_figure"]
+__all__ = ["FORMATS", "render_sheet", "sheet_surface", "shaded_triangles", "shade",
+           "material_plane", "convergence", "save", "new_figure"]
 
 FORMATS = (".png", ".pdf")
 LABELS = {"height": "height z / a", "energy": r"energy per atom / $\mathcal{K}a^3$"}
@@ -56,10 +59,12 @@ def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     return path
 
 
+def _values_label(color_by: str | np.ndarray) -> str:
+    return LABELS.get(color_by, color_by) if isinstance(color_by, str) else "value"
+
+
 def _values(atoms: Atoms, color_by) -> tuple[np.ndarray, str]:
-    value_i = mesh.atom_values(atoms, color_by)
-    label = LABELS.get(color_by, color_by) if isinstance(color_by, str) else "value"
-    return value_i, label
+    return mesh.atom_values(atoms, color_by), _values_label(color_by)
 
 
 def _view_vector(elev: float, azim: float) -> np.ndarray:
@@ -87,23 +92,52 @@ def render_sheet(atoms: Atoms, path_or_ax: str | Path | Axes,
                  vmin: float | None = None, vmax: float | None = None, cmap: str | None = None,
                  light: tuple[float, float] = (-45.0, 60.0), colorbar: bool | Axes = True,
                  title: str | None = None, axes: bool = False, tiles: int = 1,
-                 zoom: float = 1.0, figsize=(8.0, 6.0), dpi: int = 150) -> Path | Axes:
+                 zoom: float = 1.0, figsize=(8.0, 6.0), dpi: int = 150,
+                 frame: tuple[np.ndarray, np.ndarray] | None = None,
+                 label: str | None = None) -> Path | Axes:
     """A shaded 3-D view of the mid-surface, equal aspect, coloured by ``color_by``.
 
     ``color_by``: "height" (z; the radius for a cylinder), "energy" (per atom), an
-    atoms array name or a per-atom array, on [vmin, vmax] through ``cmap``.
-    ``light`` = (azimuth, elevation) in degrees of the light, relative to the
-    view, so ripples are lit the same way from any (elev, azim). ``tiles`` > 1
-    draws that many periods of an x-periodic strip side by side. With a path
-    (.png or .pdf) a figure is made and saved and the path returned; with a
-    3-D Axes the sheet is drawn into it and the Axes returned. ``zoom`` scales the
-    box in its Axes (matplotlib's default leaves a wide margin). ``colorbar`` may
-    be an Axes to draw the colour bar into.
+    atoms array name or a per-atom array, on [vmin, vmax] through ``cmap``; ``label``
+    names it on the colour bar. ``light`` = (azimuth, elevation) in degrees of the
+    light, relative to the view, so ripples are lit the same way from any (elev,
+    azim). ``tiles`` > 1 draws that many periods of an x-periodic strip side by
+    side. ``frame`` = (origin_3, basis_33) draws the sheet in another frame,
+    (p_3 − origin_3) @ basis_33 (e.g. a cylinder's axis frame,
+    :meth:`aseleaf.rim.Rim.basis_33`). With a path (.png or .pdf) a figure is made
+    and saved and the path returned; with a 3-D Axes the sheet is drawn into it and
+    the Axes returned. ``zoom`` scales the box in its Axes (matplotlib's default
+    leaves a wide margin). ``colorbar`` may be an Axes to draw the colour bar into.
     """
-    import matplotlib
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    value_i, label = _values(atoms, color_by)
+    path, fig, ax = _axes_3d(path_or_ax, figsize)
+    verts_v3, faces_f3, value_f = sheet_surface(atoms, color_by, tiles, frame)
+    lo, hi = mesh.color_range(value_f, vmin, vmax)
+    cmap = cmap or CMAPS.get(color_by if isinstance(color_by, str) else "", "viridis")
+    tri_f33, rgba_f4 = shaded_triangles(verts_v3, faces_f3, value_f, (lo, hi), cmap,
+                                        elev, azim, light)
+    poly = Poly3DCollection(tri_f33, facecolors=rgba_f4, edgecolors="none", linewidths=0,
+                            antialiased=False, rasterized=True)  # PDFs: one image, not 10⁵ paths
+    poly.set_clip_on(False)  # a zoomed, wide sheet may run past the square 3-D viewport
+    ax.add_collection3d(poly)
+    _fit_view(ax, verts_v3, elev, azim, zoom, axes)
+    if title:
+        ax.set_title(title)
+    if colorbar is not False and colorbar is not None:
+        _colorbar(ax, colorbar, (lo, hi), cmap, label or _values_label(color_by))
+    return ax if path is None else save(fig, path, dpi=dpi)
+
+
+def sheet_surface(atoms: Atoms, color_by: str | np.ndarray = "height", tiles: int = 1,
+                  frame: tuple[np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(verts_v3, faces_f3, value_f) of the mid-surface (:mod:`aseleaf.mesh`) as drawn.
+
+    ``tiles`` periods of an x-periodic strip, then mapped into ``frame``
+    (see :func:`render_sheet`); ``value_f`` is ``color_by`` averaged over each face.
+    """
+    value_i = mesh.atom_values(atoms, color_by)
     verts_v3 = mesh.vertices(atoms)
     nx, ny, _, unrolled, cyl = mesh.grid_shape(atoms)
     faces_f3 = mesh.faces(nx, ny, unrolled, cyl)
@@ -119,32 +153,55 @@ def render_sheet(atoms: Atoms, path_or_ax: str | Path | Axes,
                                    for k in range(tiles)])
         faces_f3 = np.concatenate([faces_f3 + k * nv for k in range(tiles)])
         value_f = np.tile(value_f, tiles)
-    lo, hi = mesh.color_range(value_f, vmin, vmax)
-    cmap = cmap or CMAPS.get(color_by if isinstance(color_by, str) else "", "viridis")
-    cm = matplotlib.colormaps[cmap]
-    rgba_f4 = cm(np.clip((value_f - lo) / (hi - lo), 0, 1))
+    if frame is not None:
+        verts_v3 = _in_frame(verts_v3, frame)
+    return verts_v3, faces_f3, value_f
 
+
+def _in_frame(verts_v3: np.ndarray, frame: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(p_3 − origin_3) @ basis_33 for every vertex."""
+    try:
+        origin_3, basis_33 = (np.asarray(f, dtype=float) for f in frame)
+    except (TypeError, ValueError):
+        origin_3 = basis_33 = np.empty(0)
+    if origin_3.shape != (3,) or basis_33.shape != (3, 3) or not np.all(np.isfinite(basis_33)):
+        raise InputError(f"frame must be (origin_3, basis_33), a point (3,) and a basis (3, 3) "
+                         f"whose columns are the new axes; got {frame!r}")
+    return (verts_v3 - origin_3) @ basis_33
+
+
+def shaded_triangles(verts_v3: np.ndarray, faces_f3: np.ndarray, value_f: np.ndarray,
+                     value_range: tuple[float, float], cmap: str, elev: float, azim: float,
+                     light: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(tri_f33, rgba_f4): each face's corners and its colour, ``value_f`` through ``cmap``
+    on ``value_range`` lit by :func:`shade` (``light`` relative to the view (elev, azim))."""
+    import matplotlib
+
+    lo, hi = value_range
+    rgba_f4 = matplotlib.colormaps[cmap](np.clip((value_f - lo) / (hi - lo), 0, 1))
     tri_f33 = verts_v3[faces_f3]
     normal_f3 = np.cross(tri_f33[:, 1] - tri_f33[:, 0], tri_f33[:, 2] - tri_f33[:, 0])
     normal_f3 /= np.maximum(np.linalg.norm(normal_f3, axis=1), 1e-300)[:, None]
     eye_3 = _view_vector(elev, azim)
     light_3 = _view_vector(light[1], azim + light[0])
-    rgba_f4 = shade(rgba_f4, normal_f3, light_3, eye_3)
+    return tri_f33, shade(rgba_f4, normal_f3, light_3, eye_3)
 
+
+def _axes_3d(path_or_ax: str | Path | Axes, figsize) -> tuple[Path | None, Figure, Axes]:
+    """(path or None, figure, 3-D Axes): a new figure for a path, or the Axes given."""
     if isinstance(path_or_ax, str | Path):
         path = check_suffix(path_or_ax)
         fig = new_figure(figsize=figsize)
-        ax = fig.add_subplot(projection="3d")
-    else:
-        path, ax = None, path_or_ax
-        if not hasattr(ax, "get_zlim"):
-            raise InputError("render_sheet draws into a 3-D Axes (projection='3d') or a "
-                             ".png/.pdf path")
-        fig = ax.figure
-    poly = Poly3DCollection(tri_f33, facecolors=rgba_f4, edgecolors="none", linewidths=0,
-                            antialiased=False, rasterized=True)  # PDFs: one image, not 10⁵ paths
-    poly.set_clip_on(False)  # a zoomed, wide sheet may run past the square 3-D viewport
-    ax.add_collection3d(poly)
+        return path, fig, fig.add_subplot(projection="3d")
+    if not hasattr(path_or_ax, "get_zlim"):
+        raise InputError("render_sheet draws into a 3-D Axes (projection='3d') or a "
+                         ".png/.pdf path")
+    return None, path_or_ax.figure, path_or_ax
+
+
+def _fit_view(ax: Axes, verts_v3: np.ndarray, elev: float, azim: float, zoom: float,
+              axes: bool) -> None:
+    """Limits and box aspect that fit the vertices at equal scale, the view, the axis labels."""
     lo3, hi3 = verts_v3.min(axis=0), verts_v3.max(axis=0)
     span3 = np.maximum(hi3 - lo3, 1e-3 * max(float(np.max(hi3 - lo3)), 1e-12))
     mid3 = 0.5 * (lo3 + hi3)
@@ -159,17 +216,19 @@ def render_sheet(atoms: Atoms, path_or_ax: str | Path | Axes,
         ax.set_zlabel("z / a")
     else:
         ax.set_axis_off()
-    if title:
-        ax.set_title(title)
-    if colorbar is not False and colorbar is not None:
-        sm = matplotlib.cm.ScalarMappable(norm=matplotlib.colors.Normalize(lo, hi), cmap=cm)
-        if colorbar is True:
-            fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.02, label=label)
-        else:
-            fig.colorbar(sm, cax=colorbar, label=label)
-    if path is not None:
-        return save(fig, path, dpi=dpi)
-    return ax
+
+
+def _colorbar(ax: Axes, colorbar: bool | Axes, value_range: tuple[float, float], cmap: str,
+              label: str) -> None:
+    """A colour bar of ``cmap`` on ``value_range`` beside ``ax``, or in the Axes ``colorbar``."""
+    import matplotlib
+
+    sm = matplotlib.cm.ScalarMappable(norm=matplotlib.colors.Normalize(*value_range),
+                                      cmap=matplotlib.colormaps[cmap])
+    if colorbar is True:
+        ax.figure.colorbar(sm, ax=ax, shrink=0.6, pad=0.02, label=label)
+    else:
+        ax.figure.colorbar(sm, cax=colorbar, label=label)
 
 
 def material_plane(atoms: Atoms, ax: Axes, color_by: str | np.ndarray = "height",

@@ -63,6 +63,24 @@ def test_render_into_axes_and_bad_targets(tmp_path, rippled):
         plots.render_sheet(rippled, tmp_path / "sheet.jpeg")
 
 
+def test_render_in_another_frame(tmp_path):
+    """Fig. trumpet's view: the sheet drawn in a rotated frame, with its own colour-bar label."""
+    at = aseleaf.cylinder(24, 4, "1", noise=0)
+    basis_33 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # columns: new axes
+    origin_3 = np.array([1.0, 2.0, 3.0])
+    verts_v3, faces_f3, value_f = plots.sheet_surface(at, "height", frame=(origin_3, basis_33))
+    np.testing.assert_allclose(verts_v3, (plots.mesh.vertices(at) - origin_3) @ basis_33)
+    assert len(faces_f3) == len(value_f) == 2 * 24 * 3
+    fig = plots.new_figure()
+    ax = fig.add_subplot(projection="3d")
+    plots.render_sheet(at, ax, color_by=at.positions[:, 2], frame=(origin_3, basis_33),
+                       label="height along the axis / a")
+    assert fig.axes[-1].get_ylabel() == "height along the axis / a"
+    assert ax.get_xlim()[1] - ax.get_xlim()[0] == pytest.approx(np.ptp(verts_v3[:, 0]))
+    with pytest.raises(InputError, match="frame must be"):
+        plots.render_sheet(at, tmp_path / "bad.png", frame=(np.zeros(2), basis_33))
+
+
 @pytest.mark.parametrize("horizontal", ["x", "y"])
 def test_material_plane(tmp_path, rippled, horizontal):
     fig = plots.new_figure()

@@ -5,7 +5,7 @@ splays out into a plane and does not ripple. (b) √g_xx = 1/(1 + y/2), same
 R∞: bound 23.9, the rim ripples. Each panel starts on the tapered surface of
 revolution nearest its metric (:func:`aseleaf.lattice.taper_profile`: rows at
 radius R∞√g_xx(y) where a unit-speed meridian allows, compressed where it does
-not) with seeded noise, and relaxes through :func:`aseleaf.flower.buckle`
+not) with seeded noise, and relaxes through :func:`aseleaf.buckle.buckle`
 (FIRE, then LBFGS). ``quick`` keeps both metrics' character on nx = 96
 (R∞ = 15.3): (a) k = 2π/96, bound 1; (b) k = 1/2, bound 7.6.
 """
@@ -19,7 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import mesh
+from .. import mesh, plots
+from ..buckle import buckle
+from ..gauss_bonnet import gauss_bonnet
+from ..rim import diagnose, rim_curve, rim_planarity, ripples
 
 #: sizes and stopping rules (measured: see examples/trumpet.py). Each panel relaxes through
 #: its stages (optimizer, fmax, steps); the panel's state is the end of the second stage
@@ -49,7 +52,6 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
     from ase.io.trajectory import Trajectory
 
     import aseleaf
-    from aseleaf import flower
     from aseleaf.metric import Inverse
 
     atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=seed,
@@ -60,14 +62,14 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
         trajs = [Path(tmp) / f"stage{i}.traj" for i in range(PANEL_STAGE + 1)]
         trajs += [out / f"trumpet_{name}_deep.traj"] if len(stages) == PANEL_STAGE + 2 else [
             out / f"trumpet_{name}_stage{i}.traj" for i in range(PANEL_STAGE + 1, len(stages))]
-        run = flower.buckle(atoms, stages=stages, trajectories=trajs, every=sizes["every"])
+        run = buckle(atoms, stages=stages, trajectories=trajs, every=sizes["every"])
         with Trajectory(str(panel_traj), "w") as fh:
             for i, path in enumerate(trajs[:PANEL_STAGE + 1]):
                 for frame in read(path, ":")[(1 if i else 0):]:
                     fh.write(frame)
     deep = atoms
     panel = aseleaf.load(panel_traj)
-    d = flower.diagnose(panel)
+    d = diagnose(panel)
     st = run.stages[PANEL_STAGE]
     summary = {
         "trajectories": [str(panel_traj)] + [str(t) for t in trajs[PANEL_STAGE + 1:]],
@@ -83,59 +85,34 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
                                             "rim_radius")} for s in run.stages],
         "wall_s": run.wall_s, "rim_planarity": d["rim_planarity"],
         "gauss_bonnet": d["gauss_bonnet"],
-        "deep": {"ripples": flower.ripples(deep), "energy": run.stages[-1]["energy"],
+        "deep": {"ripples": ripples(deep), "energy": run.stages[-1]["energy"],
                  "fmax": run.stages[-1]["fmax"], "converged": run.stages[-1]["converged"],
-                 "steps": run.steps, "rim_planarity": flower.rim_planarity(deep),
-                 "gauss_bonnet": flower.gauss_bonnet(deep).todict()},
+                 "steps": run.steps, "rim_planarity": rim_planarity(deep),
+                 "gauss_bonnet": gauss_bonnet(deep).todict()},
         "history": run.history,
     }
     return panel, summary
 
 
 def draw(atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
-    """A shaded 3-D view of the mid-surface coloured by height, and the rim against angle."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    from aseleaf import flower
-
-    grid_ji3, _ = flower.mid_surface(atoms)
-    ny, nx, _ = grid_ji3.shape
-    rim = flower.rim_curve(grid_ji3)
-    e3 = rim.axis_3
-    e1 = rim.points_r3[0] - rim.center_3
-    e1 = e1 - (e1 @ e3) * e3
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(e3, e1)
-    v_v3 = (grid_ji3.reshape(-1, 3) - rim.center_3) @ np.column_stack([e1, e2, e3])
-    faces_t3 = flower.mesh_faces(nx, ny)
-    tri_t33 = v_v3[faces_t3]
-    n_t3 = np.cross(tri_t33[:, 1] - tri_t33[:, 0], tri_t33[:, 2] - tri_t33[:, 0])
-    n_t3 /= np.linalg.norm(n_t3, axis=1, keepdims=True)
-    light = np.array([-0.4, -0.5, 0.77])
-    shade_t = 0.35 + 0.65 * np.abs(n_t3 @ (light / np.linalg.norm(light)))
-    h_t = tri_t33[:, :, 2].mean(axis=1)
-    norm = plt.Normalize(np.percentile(h_t, 1), np.percentile(h_t, 99))
-    rgba_t4 = plt.get_cmap("viridis")(norm(h_t))
-    rgba_t4[:, :3] *= shade_t[:, None]
-
-    fig = plt.figure(figsize=(10, 4.8))
+    """A shaded 3-D view of the mid-surface in the axis frame coloured by height along the axis
+    (:func:`aseleaf.plots.render_sheet`), and the rim's height and radius against angle."""
+    rim = rim_curve(atoms)
+    height_i = (atoms.positions - rim.center_3) @ rim.axis_3
+    vmin, vmax = np.percentile(mesh.vertex_values(atoms, height_i), [1, 99])
+    fig = plots.new_figure(figsize=(10, 4.8))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    coll = Poly3DCollection(tri_t33, facecolors=rgba_t4, edgecolors="none", linewidths=0,
-                            antialiased=False, rasterized=True)
-    ax.add_collection3d(coll)
-    lo, hi = v_v3.min(axis=0), v_v3.max(axis=0)
-    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]))
-    ax.set_box_aspect(np.maximum(hi - lo, 1e-3))
-    ax.view_init(elev=28, azim=-60)
-    ax.set_axis_off()
+    plots.render_sheet(atoms, ax, color_by=height_i, elev=28, azim=-60, vmin=vmin, vmax=vmax,
+                       cmap="viridis", frame=(rim.center_3, rim.basis_33()),
+                       label="height along the axis / a")
     ax.set_title(title, fontsize=10)
-    sm = plt.cm.ScalarMappable(norm=norm, cmap="viridis")
-    fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.02, label="height along the axis / a")
+    _draw_rim(fig, rim, summary)
+    fig.tight_layout()
+    return [plots.save(fig, stem.with_suffix(suffix), dpi=130) for suffix in (".png", ".pdf")]
 
+
+def _draw_rim(fig, rim, summary: dict[str, Any]) -> None:
+    """The right half of a panel: the rim's height (top) and radius (bottom) against φ."""
     ax2 = fig.add_subplot(2, 2, 2)
     ax2.plot(rim.phi_r, rim.height_r, lw=0.9)
     mid = 0.5 * (rim.height_r.max() + rim.height_r.min())
@@ -150,12 +127,6 @@ def draw(atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
     ax3.set_ylabel("rim radius / a")
     ax3.set_xlabel("angle about the axis φ")
     ax3.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
-    fig.savefig(paths[0], dpi=130)
-    fig.savefig(paths[1], dpi=130)
-    plt.close(fig)
-    return paths
 
 
 def make(out: Path, quick: bool = False) -> dict[str, Any]:

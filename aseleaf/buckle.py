@@ -7,7 +7,9 @@ instability: the rim first chooses a number of waves, which then coarsen.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -54,7 +56,8 @@ class Buckling:
                 "steps": self.steps}
 
 
-def buckle(atoms: Atoms, stages=STAGES, trajectories=None, every: int = 100,
+def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
+           trajectories: Sequence[str | Path] | None = None, every: int = 100,
            onset_amplitude: float = 0.3) -> Buckling:
     """Relax a cylinder stage by stage and watch its rim (default :data:`STAGES`).
 
@@ -66,7 +69,6 @@ def buckle(atoms: Atoms, stages=STAGES, trajectories=None, every: int = 100,
     """
     import tempfile
     import time
-    from pathlib import Path
 
     from ase.io import read
 

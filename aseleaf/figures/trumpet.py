@@ -15,14 +15,18 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from ase import Atoms
 
 from .. import mesh, plots
 from ..buckle import buckle
 from ..gauss_bonnet import gauss_bonnet
-from ..rim import diagnose, rim_curve, rim_planarity, ripples
+from ..rim import Rim, diagnose, rim_curve, rim_planarity, ripples
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: sizes and stopping rules (measured: see examples/trumpet.py). Each panel relaxes through
 #: its stages (optimizer, fmax, steps); the panel's state is the end of the second stage
@@ -94,7 +98,7 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
     return panel, summary
 
 
-def draw(atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
+def draw(atoms: Atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
     """A shaded 3-D view of the mid-surface in the axis frame coloured by height along the axis
     (:func:`aseleaf.plots.render_sheet`), and the rim's height and radius against angle."""
     rim = rim_curve(atoms)
@@ -111,7 +115,7 @@ def draw(atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
     return [plots.save(fig, stem.with_suffix(suffix), dpi=130) for suffix in (".png", ".pdf")]
 
 
-def _draw_rim(fig, rim, summary: dict[str, Any]) -> None:
+def _draw_rim(fig: Figure, rim: Rim, summary: dict[str, Any]) -> None:
     """The right half of a panel: the rim's height (top) and radius (bottom) against φ."""
     ax2 = fig.add_subplot(2, 2, 2)
     ax2.plot(rim.phi_r, rim.height_r, lw=0.9)

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from .errors import InputError
 from .shape import Frame, frame_positions
 
 Rate = Callable[[float], float]
@@ -65,12 +66,17 @@ def integrate_frame(phidot: Rate, psidot: Rate, theta: np.ndarray,
     ``theta`` is a sorted grid of angles, which may extend to either side of 0.
     """
     theta_m = np.asarray(theta, dtype=float)
-    if theta_m.ndim != 1 or np.any(np.diff(theta_m) < 0):
-        raise ValueError("theta must be a sorted 1-D array of angles")
+    if theta_m.ndim != 1:
+        raise InputError(f"theta must be a sorted 1-D array of angles, got shape {theta_m.shape}")
+    drops = np.flatnonzero(np.diff(theta_m) < 0)
+    if drops.size:
+        k = int(drops[0])
+        raise InputError(f"theta must be sorted (non-decreasing), but theta[{k + 1}] = "
+                         f"{theta_m[k + 1]:g} < theta[{k}] = {theta_m[k]:g}")
     r1_0, r2_0 = np.asarray(r1_0, dtype=float), np.asarray(r2_0, dtype=float)
     gram_22 = np.array([[r1_0 @ r1_0, r1_0 @ r2_0], [r1_0 @ r2_0, r2_0 @ r2_0]])
     if not np.allclose(gram_22, np.eye(2), atol=1e-12):
-        raise ValueError(f"r1_0 = {r1_0} and r2_0 = {r2_0} must be orthonormal")
+        raise InputError(f"r1_0 = {r1_0} and r2_0 = {r2_0} must be orthonormal")
     y0 = np.concatenate([r1_0, r2_0, np.zeros(3)])
     state_m9 = np.tile(y0, (len(theta_m), 1))
     for side_k in (np.flatnonzero(theta_m < 0)[::-1], np.flatnonzero(theta_m > 0)):
@@ -145,7 +151,8 @@ def oscillating_vectors_any_alpha(theta: np.ndarray, omega: float, alpha: float)
     for α = :func:`alpha` (ω); see :func:`oscillating_solution`.
     """
     if 1.0 + alpha == 0.0 and omega == 0.0:
-        raise ValueError("omega = 0 with alpha = -1 is the trivial circle; use constant_bending")
+        raise InputError("omega = 0 with alpha = -1 is the trivial circle; use constant_bending, "
+                         "or give omega ≠ 0 or alpha ≠ -1")
     theta_m = np.asarray(theta, dtype=float)
     s1, s2, s3, _, _ = _bending_frame(theta_m, 1.0 + alpha, omega)
     c, s = np.cos(alpha * theta_m)[:, None], np.sin(alpha * theta_m)[:, None]
@@ -170,7 +177,7 @@ def oscillating_solution(theta: np.ndarray, omega: float, R: float = 1.0) -> Fra
     l^z/R = θ0′²ω′(1−c)/α − (θ0′²ω′ + θ0′ω′)s²/(2α).
     """
     if not np.isfinite(omega):
-        raise ValueError(f"omega must be finite, got {omega!r}")
+        raise InputError(f"omega must be finite, got {omega!r}")
     theta_m = np.asarray(theta, dtype=float)
     a, t, p, q = _oscillating_constants(omega)
     c, s = np.cos(a * theta_m), np.sin(a * theta_m)
@@ -192,14 +199,14 @@ def oscillating_solution(theta: np.ndarray, omega: float, R: float = 1.0) -> Fra
 
 def _check_sqrt_g0(sqrt_g0: float) -> float:
     if not sqrt_g0 > 1.0 or not np.isfinite(sqrt_g0):
-        raise ValueError(f"sqrt_g0 = {sqrt_g0!r} is invalid: the analytic solution needs a "
+        raise InputError(f"sqrt_g0 = {sqrt_g0!r} is invalid: the analytic solution needs a "
                          "finite sqrt_g0 > 1 (edge longer than its end-to-end distance)")
     return float(sqrt_g0)
 
 
 def _check_positive(name: str, value: float) -> float:
     if not value > 0.0 or not np.isfinite(value):
-        raise ValueError(f"{name} = {value!r} is invalid: it must be finite and positive")
+        raise InputError(f"{name} = {value!r} is invalid: it must be finite and positive")
     return float(value)
 
 
@@ -330,7 +337,6 @@ def sheet_start(atoms, n_periods: int | None = None) -> np.ndarray:
     that number, e.g. 1 for one long wave over a long strip). Used by
     ``aseleaf.relax(..., initial="analytic")``.
     """
-    from .errors import InputError
     from .lattice import SheetSpec
     from .metric import DiagonalMetric, from_dict
 

@@ -225,7 +225,7 @@ def cmd_shoot(args) -> int:
         return EXIT_DIVERGED
     except ValueError as exc:
         raise InputError(str(exc)) from None
-    d = sol.to_dict()
+    d = sol.todict()
     if args.json:
         print(json.dumps(d, indent=2))
     else:

@@ -7,7 +7,7 @@
   Eqs. `dominanta`, `dominant` and `MIN1`, the bending energy of a strip whose
   edge follows the frame r̂1, r̂2, r̂3 with bending rate φ̇ and torsion ψ̇.
 
-Energies are in units of 𝒦a³ when 𝒦 = a = 1 (NOTES.md, "Conventions").
+Energies are in units of 𝒦a³ when 𝒦 = a = 1 (docs/conventions.md, "Units").
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.integrate import simpson
+
+from .errors import InputError
 
 #: The strip of Fig. `strip_comparison`: length L, radius R = L/π, width w = 11√(3/4) a.
 PAPER_L = 200.0
@@ -33,7 +35,7 @@ PAPER_T = two_layer_thickness(1.0)
 
 def _square3(name: str, m: np.ndarray) -> np.ndarray:
     if m.ndim < 2 or m.shape[-2:] != (3, 3):
-        raise ValueError(f"{name} must have shape (..., 3, 3), got {m.shape}")
+        raise InputError(f"{name} must have shape (..., 3, 3), got {m.shape}")
     return m
 
 
@@ -51,8 +53,8 @@ def energy_density(eps: ArrayLike, K: float = 1.0, a: float = 1.0) -> np.ndarray
     """Eq. `continuum_energy` per atom: 𝒦a³/24 times the bracket, for strains (..., 3, 3).
 
     The sign of the 2ε_xy ε_xz term inside the 8√2 bracket is NEGATIVE,
-    8√2[ε_yz(ε_yy − ε_xx) − 2ε_xy ε_xz], not "+" as printed: NOTES.md
-    ("Printed formulas that are wrong") finds the discrete energy gives "−",
+    8√2[ε_yz(ε_yy − ε_xx) − 2ε_xy ε_xz], not "+" as printed: the discrete energy
+    gives "−" (docs/paper_notes.md, "continuum_energy: the sign in the 8√2 bracket"),
     and only "−" is invariant under the lattice's 120° rotation about z.
     Only the symmetric part of ``eps`` is used.
     """
@@ -76,10 +78,10 @@ def _samples(phidot: ArrayLike, psidot: ArrayLike, theta: ArrayLike):
     psi_n = np.asarray(psidot, dtype=float)
     theta_n = np.asarray(theta, dtype=float)
     if theta_n.ndim != 1 or theta_n.size < 3:
-        raise ValueError(f"theta must be a 1-d grid of >= 3 angles, got shape {theta_n.shape}")
+        raise InputError(f"theta must be a 1-d grid of >= 3 angles, got shape {theta_n.shape}")
     for name, arr in (("phidot", phi_n), ("psidot", psi_n)):
         if arr.shape != theta_n.shape:
-            raise ValueError(f"{name} has shape {arr.shape}; it must match theta {theta_n.shape}")
+            raise InputError(f"{name} has shape {arr.shape}; it must match theta {theta_n.shape}")
     return phi_n, psi_n, theta_n
 
 
@@ -94,7 +96,7 @@ def min1_energy(
 def strip_energy_scale(t: float, w: float, R: float, K: float = 1.0, a: float = 1.0) -> float:
     """2𝒦a t²w/(√3 R): Eq. `dominant` in 𝒦a³ equals this times E_MIN1 with C1 = 2, C2 = 3."""
     if not R > 0:
-        raise ValueError(f"R must be positive, got {R!r}")
+        raise InputError(f"R must be positive, got {R!r}")
     return float(2.0 * K * a * t**2 * w / (np.sqrt(3.0) * R))
 
 
@@ -115,9 +117,9 @@ def dominanta_energy(
     the prefactor's L and the 1/L of the mean cancel.
     """
     if not g0 > 0:
-        raise ValueError(f"g0 must be positive, got {g0!r}")
+        raise InputError(f"g0 must be positive, got {g0!r}")
     if not R > 0:
-        raise ValueError(f"R must be positive, got {R!r}")
+        raise InputError(f"R must be positive, got {R!r}")
     phi_n, psi_n, theta_n = _samples(phidot, psidot, theta)
     integrand_n = (3.0 * g0 * psi_n**2 + 2.0 * g0**2 * phi_n**2) / np.sqrt(3.0)
     x_n = R * theta_n / np.sqrt(g0)

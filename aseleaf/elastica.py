@@ -35,6 +35,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .continuum import PAPER_R, PAPER_T, PAPER_W, strip_energy_scale
+from .errors import InputError
 
 __all__ = [
     "Solution",
@@ -140,7 +141,7 @@ def _reflect(y: np.ndarray) -> np.ndarray:
 
 def _check_C(C1: float, C2: float) -> None:
     if not (C1 > 0 and C2 > 0):
-        raise ValueError(f"C1 and C2 must be positive, got C1={C1!r}, C2={C2!r}")
+        raise InputError(f"C1 and C2 must be positive, got C1={C1!r}, C2={C2!r}")
 
 
 # --------------------------------------------------------------------------- solutions
@@ -176,7 +177,7 @@ class Solution:
         theta_m = np.atleast_1d(np.asarray(theta_m, dtype=float))
         tol = 1e-9 * max(1.0, self.theta_f)
         if theta_m.size and (theta_m.min() < -tol or theta_m.max() > self.theta_f + tol):
-            raise ValueError(
+            raise InputError(
                 f"theta must lie in [0, theta_f={self.theta_f:.6g}], "
                 f"got range [{theta_m.min():.6g}, {theta_m.max():.6g}]"
             )
@@ -231,7 +232,10 @@ class Solution:
 
     # ---- conserved quantities
     def H(self, theta_m: np.ndarray) -> np.ndarray:
-        """H = C1φ̇²/2 + C2ψ̇²/2 − p·r̂1 + u4 (NOTES), constant along solutions."""
+        """H = C1φ̇²/2 + C2ψ̇²/2 − p·r̂1 + u4, constant along solutions.
+
+        docs/paper_notes.md, "The shooting numbers".
+        """
         y = self.state(theta_m)
         return (0.5 * self.C1 * y[:, 2] ** 2 + 0.5 * self.C2 * y[:, 1] ** 2
                 - self.px * y[:, 3] + y[:, 0])
@@ -278,7 +282,7 @@ class Solution:
         k = np.nonzero(np.sign(psi[1:]) * np.sign(psi[:-1]) < 0)[0]
         return 0.5 * (th[k] + th[k + 1])
 
-    def to_dict(self) -> dict:
+    def todict(self) -> dict:
         """JSON-friendly summary (no dense output)."""
         res = self.periodicity_residuals()
         return {
@@ -314,15 +318,17 @@ def integrate(
 ) -> Solution:
     """Integrate Eq. `VAR4` from ψ̇ = 0, r̂1 = x̂, r̂2 = ŷ to the SECOND zero of ψ̇, θf.
 
-    (The first zero is θf/2, NOTES.)  √g0 = θf/|∫0^θf r̂1·x̂ dθ|.
+    The first zero is θf/2 (docs/paper_notes.md, "The shooting numbers").
+    √g0 = θf/|∫0^θf r̂1·x̂ dθ|.
     """
     _check_C(C1, C2)
     theta_max = 100.0 if theta_max is None else float(theta_max)
     if not theta_max > 0:
-        raise ValueError(f"theta_max must be positive, got {theta_max!r}")
+        raise InputError(f"theta_max must be positive, got {theta_max!r}")
     s0 = math.copysign(1.0, (u4 / C2 + 1.0) * phidot0)  # sign of ψ̇ just after 0
     if (u4 / C2 + 1.0) * phidot0 == 0.0:
-        raise ValueError(f"ψ̇'(0) = (u4/C2 + 1)φ̇(0) vanishes for u4={u4!r}, phidot0={phidot0!r}")
+        raise InputError(f"ψ̇'(0) = (u4/C2 + 1)φ̇(0) vanishes for u4={u4!r}, phidot0={phidot0!r}: "
+                         f"need u4 ≠ −C2 = {-C2!r} and phidot0 ≠ 0")
 
     def psidot_zero(theta, y, *args):
         return y[1] if theta > 0.0 else s0
@@ -351,7 +357,7 @@ def analytic_initial_values(sqrt_g0: float, C1: float = 2.0, C2: float = 3.0):
     Eq. `VAR3;b`), p_x = 0; exact when C1 = C2 (Eq. `GOOD`).
     """
     if not sqrt_g0 > 1:
-        raise ValueError(f"sqrt_g0 must exceed 1, got {sqrt_g0!r}")
+        raise InputError(f"sqrt_g0 must exceed 1, got {sqrt_g0!r}")
     omega = 1.0 / math.sqrt(sqrt_g0 - 1.0)
     alpha = -(1.0 + omega**2) / 2.0
     return C2 * (alpha - 1.0), omega, 0.0, 2.0 * math.pi / abs(alpha)
@@ -451,7 +457,7 @@ def _gauss_newton(z, mesh, sqrt_g0, C1, C2, row, value, tol, rtol, atol, max_ite
 
 def _mesh_for(theta_h: float, segment_length: float) -> _Mesh:
     if not segment_length > 0:
-        raise ValueError(f"segment_length must be positive, got {segment_length!r}")
+        raise InputError(f"segment_length must be positive, got {segment_length!r}")
     return _Mesh(max(1, math.ceil(theta_h / segment_length - 1e-9)))
 
 
@@ -556,20 +562,109 @@ def shoot(
     rtol: float = 1e-12,
     atol: float = 1e-12,
 ) -> Solution:
-    """Find (u4(0), φ̇(0), p_x) of the periodic solution with period θf and L/λ = √g0.
+    r"""Periodic solution of Eq. `VAR4` with period θf and L/λ = √g0, by shooting.
 
-    Residuals at θh = θf/2 (module docstring): ψ̇(θh) = 0, r̂1(θh) ∥ x̂ (r̂2ˣ = r̂3ˣ = 0),
-    √g0 lˣ(θh) = θh, and θh = θf/2.  ``segment_length`` < ∞ splits [0, θh] into
-    segments (multiple shooting).  ``guess`` is (u4, φ̇0, p_x) or a nearby
-    Solution; by default :func:`analytic_initial_values`.  The result is
-    rejected (ShootingError) if its forward integration misses the periodic
-    orbit by more than ``check_tol`` (see :meth:`Solution.periodicity_residuals`).
+    Finds the initial values u4(0), φ̇(0) and the multiplier p = (p_x, 0, 0)
+    of the solution that starts from ψ̇ = 0, r̂1 = x̂, r̂2 = ŷ and, after the
+    angle θf, returns to that frame with its centre line advanced by
+    λ = L/√g0 along x̂ (L = Rθf the material length, λ the period).
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 = L/λ, the material length of the centre line over its period;
+        must exceed 1. The paper's strip (Fig. `strip_comparison`) has 4/3.
+    theta_f : float
+        The period θf in angle, > 0; the paper's strip has θf = π.
+    C1, C2 : float, optional
+        Bending and torsion coefficients of Eq. `MIN1`, > 0. The two-layer
+        lattice gives 2 and 3 (Eq. `dominant`); for C1 = C2 the analytic
+        solution of Eq. `vectors` is exact (Eq. `GOOD`).
+    guess : (float, float, float) or Solution, optional
+        Where the iteration starts: (u4(0), φ̇(0), p_x), or a nearby Solution
+        (the previous one along a branch), whose states are re-sampled at the
+        segment starts. Default: :func:`analytic_initial_values`, the
+        analytic solution of Eq. `alpha` read as initial values.
+    tol : float, optional
+        Gauss–Newton stops when the largest residual is below ``tol``.
+    segment_length : float, optional
+        Longest stretch of θ integrated in one piece: [0, θf/2] is split into
+        ceil(θf/(2·segment_length)) segments (multiple shooting), whose start
+        states become unknowns. ``math.inf`` (the default) is single shooting;
+        errors grow exponentially along the orbit, so long periods need
+        about π/2.
+    check_tol : float, optional
+        Largest accepted miss of the forward check: the whole period is
+        integrated segment by segment, and its periodicity residuals, the
+        defects between segments and |√g0 − ``sqrt_g0``| must stay below it.
+    rtol, atol : float, optional
+        Tolerances of the DOP853 integrator.
+
+    Returns
+    -------
+    Solution
+        One period θ ∈ [0, θf] with dense output: the first half as integrated,
+        the second half its mirror image 𝓡. ``shooting_residual``,
+        ``segments``, :meth:`Solution.periodicity_residuals` and ``H_drift``
+        describe the convergence; :meth:`Solution.energy` is Eq. `dominant`
+        in 𝒦a³ for the paper's strip.
+
+    Raises
+    ------
+    InputError
+        If ``sqrt_g0`` ≤ 1, ``theta_f`` ≤ 0, ``C1`` or ``C2`` ≤ 0, or
+        ``segment_length`` ≤ 0 (the message names the value).
+    ShootingError
+        If Gauss–Newton diverges or does not converge in 25 iterations, an
+        integration fails, or the converged orbit misses itself by more than
+        ``check_tol`` when integrated forward (then try a shorter
+        ``segment_length`` or a closer ``guess``).
+
+    Notes
+    -----
+    Eq. `VAR4` (rows `VAR3;a`–`VAR3;e` of the paper) for p = (p_x, 0, 0):
+
+    .. math::
+
+        u_4' &= \vec p\cdot\hat r_2 + (C_1 - C_2)\,\dot\phi\dot\psi, \qquad
+        \dot\psi' = u_4\dot\phi/C_2 + \dot\phi, \\
+        \dot\phi' &= \big[\vec p\cdot(\hat r_1\times\hat r_2) - u_4\dot\psi\big]/C_1
+                     - \dot\psi, \\
+        \hat r_1' &= \dot\phi\,\hat r_1\times\hat r_2 + \hat r_2, \qquad
+        \hat r_2' = \dot\psi\,\hat r_1\times\hat r_2 - \hat r_1.
+
+    With p ∥ x̂ the equations are reversible (module docstring), and the start
+    lies on the fixed set of the reversal, so a solution that meets that set
+    again at the half period θh = θf/2 is periodic. The residuals solved for,
+    with unknowns (u4(0), φ̇(0), p_x, θh) and the segment start states, are
+
+    .. math::
+
+        \dot\psi(\theta_h) = 0, \quad \hat r_2^x(\theta_h) = 0, \quad
+        \hat r_3^x(\theta_h) = 0, \quad
+        \sqrt{g_0}\int_0^{\theta_h}\hat r_1^x\,d\theta = \theta_h, \quad
+        \theta_h = \theta_f/2,
+
+    and continuity at the segment joins. The Noether charge of rotations
+    about x̂ vanishes on these solutions, so only three of the first four are
+    independent; the consistent over-determined system is solved by
+    Gauss–Newton (least squares), steps in (u4(0), φ̇(0), p_x, θh) capped at 2.
+    ψ̇ vanishes at 0, θf/2 and θf: θf is its second zero
+    (docs/paper_notes.md, "The shooting numbers").
+
+    Examples
+    --------
+    >>> sol = shoot(4 / 3, math.pi)              # Fig. `strip_comparison`
+    >>> round(sol.u4, 5), round(sol.phidot0, 5), round(sol.px, 5)
+    (-9.26051, 1.81301, -4.45956)
+    >>> round(sol.energy(), 4)                   # the paper's 1.3557
+    1.3557
     """
     _check_C(C1, C2)
     if not sqrt_g0 > 1:
-        raise ValueError(f"sqrt_g0 must exceed 1, got {sqrt_g0!r}")
+        raise InputError(f"sqrt_g0 must exceed 1, got {sqrt_g0!r}")
     if not theta_f > 0:
-        raise ValueError(f"theta_f must be positive, got {theta_f!r}")
+        raise InputError(f"theta_f must be positive, got {theta_f!r}")
     theta_h = 0.5 * theta_f
     mesh = _mesh_for(theta_h, segment_length)
     if isinstance(guess, Solution):
@@ -657,7 +752,7 @@ def iter_continuation(
     quietly when ds < ``ds_min``.
     """
     if method not in ("arclength", "natural", "insert"):
-        raise ValueError(f"method must be 'arclength', 'natural' or 'insert', got {method!r}")
+        raise InputError(f"method must be 'arclength', 'natural' or 'insert', got {method!r}")
     if start is None:
         start = shoot(sqrt_g0, analytic_initial_values(sqrt_g0, C1, C2)[3], C1, C2, tol=tol,
                       segment_length=segment_length, check_tol=check_tol, rtol=rtol, atol=atol)

@@ -155,7 +155,36 @@ def _first_bad(bad: np.ndarray, x, y) -> tuple[int, float, float]:
 
 
 class Metric:
-    """A symmetric in-plane metric g(x, y). Subclasses implement :meth:`tensor`."""
+    r"""A symmetric in-plane metric g(x, y) in material coordinates (base class).
+
+    A metric sets the rest length of every bond of a sheet: the bond with
+    material vector Δ = (Δx, Δy, Δz) wants the squared length Δ·g·Δ, the term
+    subtracted in Eq. `energy2`. Through the thickness g_zz = 1 and
+    g_xz = g_yz = 0. The builders evaluate the metric once per bond, at its
+    midpoint (x, y) in material coordinates (docs/conventions.md).
+
+    Subclasses implement :meth:`tensor` and :meth:`todict` and set ``kind``,
+    the name :func:`from_dict` knows them by.
+
+    Raises
+    ------
+    MetricError
+        From :meth:`check`, where g is not finite and positive definite.
+
+    Notes
+    -----
+    Eq. `energy2` with the rest lengths this class supplies:
+
+    .. math::
+
+        E = \frac{\mathcal K}{2a}\sum_{\langle ij\rangle}
+            \Big[|\vec u_j - \vec u_i|^2 - \Delta_{ij}\cdot g\cdot\Delta_{ij}\Big]^2,
+        \qquad
+        \Delta\cdot g\cdot\Delta = g_{xx}\Delta_x^2 + 2g_{xy}\Delta_x\Delta_y
+            + g_{yy}\Delta_y^2 + \Delta_z^2 .
+
+    g is the g of Eq. `strain`: a sheet at rest in its metric has ε = 0.
+    """
 
     kind: str = ""
 
@@ -164,6 +193,7 @@ class Metric:
         raise NotImplementedError
 
     def todict(self) -> dict[str, Any]:
+        """JSON-friendly parameters, ``kind`` included; :func:`from_dict` rebuilds the metric."""
         raise NotImplementedError
 
     def check(self, x: np.ndarray, y: np.ndarray) -> None:
@@ -197,7 +227,30 @@ class Metric:
 
 
 class DiagonalMetric(Metric):
-    """g = diag(√g_xx(y)², 1): the paper's usual case, a function of y alone."""
+    r"""g = diag(g_xx(y), 1): the paper's usual case, stretched along x by an amount set by y.
+
+    Subclasses implement :meth:`sqrt_gxx` (and, where they know them exactly,
+    :meth:`dsqrt_gxx` and :meth:`d2sqrt_gxx`, otherwise taken by central
+    differences). Only these metrics give an analytic strip start
+    (``relax(initial="analytic")``); they, and expressions of y alone, give
+    the bound of Eq. `G-B6`.
+
+    Raises
+    ------
+    MetricError
+        From :meth:`check`, where √g_xx is not finite and positive.
+
+    Notes
+    -----
+    .. math::
+
+        g = \begin{pmatrix} \sqrt{g_{xx}(y)}^{\,2} & 0 \\ 0 & 1 \end{pmatrix},
+        \qquad
+        K = -\frac{1}{\sqrt{g_{xx}}}\frac{\partial^2\sqrt{g_{xx}}}{\partial y^2},
+
+    K being the Gaussian curvature of the metric (Sec. II, the equation after
+    Eq. `G-B`). A row at material y has rest length √g_xx(y)·L.
+    """
 
     def sqrt_gxx(self, y: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -251,7 +304,39 @@ def _number(name: str, value: Any) -> float:
 
 
 class Linear(DiagonalMetric):
-    """√g_xx = √g0 (1 − y/R), Eq. `linear_metric`."""
+    r"""The linear metric of Eq. `linear_metric`, √g_xx = √g0 (1 − y/R), g_yy = 1.
+
+    Parameters
+    ----------
+    sqrt_g0 : float, optional
+        √g_xx on the line y = 0, > 0. The paper's numerical strips use 1 and
+        impose the stretch by the period instead (Sec. IX: √g0 = L/λ).
+    R : float, optional
+        The length over which √g_xx falls to 0, non-zero; default 200/π, the
+        strip of Fig. `strip_comparison`. Negative R makes √g_xx grow with y.
+
+    Raises
+    ------
+    MetricError
+        If ``sqrt_g0`` is not a positive number or ``R`` is not a finite,
+        non-zero number; when a sheet is built, if it reaches y ≥ R > 0
+        (√g_xx ≤ 0 there).
+
+    Notes
+    -----
+    .. math::
+
+        \sqrt{g_{xx}(y)} = \sqrt{g_0}\,(1 - y/R), \qquad g_{xy} = 0, \quad g_{yy} = 1.
+
+    A strip in this metric, free of constraints, curls into a ring of radius R
+    (Sec. V); held at period λ it takes the shapes of Eqs. `vectors` and
+    `VAR4`.
+
+    Examples
+    --------
+    >>> Linear(1.0, 200 / math.pi).sqrt_gxx(np.array([0.0, 100 / math.pi]))
+    array([1. , 0.5])
+    """
 
     kind = "linear"
 
@@ -275,8 +360,35 @@ class Linear(DiagonalMetric):
 
 
 class Exponentials(DiagonalMetric):
-    """√g_xx = offset + Σ_k A_k exp(−y/ℓ_k); Fig. `Membrane_setup` is
-    ``Exponentials([(0.7, 12), (0.3, 36)])``."""
+    r"""A sum of exponentials, √g_xx = offset + Σ_k A_k exp(−y/ℓ_k), g_yy = 1.
+
+    Fig. `Membrane_setup` is ``Exponentials([(0.7, 12), (0.3, 36)])`` with
+    ``origin="edge"``: √g_xx falls from 1 at the edge y = 0 towards the offset
+    far from it, so the edge is longer than the rows behind it (12.2 times the
+    far side of the paper's 60-row sheet); each term gives one generation of
+    waves (docs/glossary.md).
+
+    Parameters
+    ----------
+    terms : list of (float, float)
+        The pairs (A_k, ℓ_k): amplitudes (finite numbers) and decay lengths
+        (finite, non-zero; negative ℓ grows with y). At least one pair.
+    offset : float, optional
+        A constant added to the sum, default 0.
+
+    Raises
+    ------
+    MetricError
+        If ``terms`` is not a non-empty list of number pairs, a decay length is
+        zero or not finite, or ``offset`` is not a finite number; when a sheet
+        is built, if √g_xx ≤ 0 on one of its rows.
+
+    Notes
+    -----
+    .. math::
+
+        \sqrt{g_{xx}(y)} = c + \sum_k A_k\, e^{-y/\ell_k}, \qquad g_{xy} = 0, \quad g_{yy} = 1.
+    """
 
     kind = "exponentials"
 
@@ -312,7 +424,28 @@ class Exponentials(DiagonalMetric):
 
 
 class Inverse(DiagonalMetric):
-    """√g_xx = 1/(1 + k y), Fig. `trumpet`."""
+    r"""The metric of Fig. `trumpet`, √g_xx = 1/(1 + k y), g_yy = 1.
+
+    Parameters
+    ----------
+    k : float
+        The rate, a finite number. On a cylinder of radius R∞ with its rim at
+        y = 0 the bound of Eq. `G-B6` is R∞|k|: Fig. `trumpet` (a) has
+        k = 2π/300 (bound 1) and (b) k = 1/2 (bound 23.87), with R∞ = 300/2π.
+
+    Raises
+    ------
+    MetricError
+        If ``k`` is not a finite number; when a sheet is built, if it reaches
+        1 + ky ≤ 0.
+
+    Notes
+    -----
+    .. math::
+
+        \sqrt{g_{xx}(y)} = \frac{1}{1 + k y}, \qquad
+        K = -\frac{2k^2}{(1 + k y)^2}.
+    """
 
     kind = "inverse"
 
@@ -333,10 +466,32 @@ class Inverse(DiagonalMetric):
 
 
 class Table(DiagonalMetric):
-    """Tabulated (y, √g_xx) data, interpolated by a not-a-knot cubic spline.
+    r"""Tabulated (y, √g_xx) data, interpolated by a cubic spline; g_yy = 1.
 
-    Outside the table the spline is not extrapolated: asking for a y beyond
-    the data is an error, so a sheet wider than the table is refused.
+    Parameters
+    ----------
+    y : sequence of float
+        Material y of the rows of the table, strictly increasing, at least 2.
+    sqrt_gxx : sequence of float
+        √g_xx at those y, as many as ``y``.
+
+    Raises
+    ------
+    MetricError
+        If the columns differ in length, have fewer than 2 rows, hold NaN or
+        Inf, or ``y`` is not strictly increasing; when a sheet is built, if
+        one of its rows lies outside [y[0], y[-1]] or has √g_xx ≤ 0 there.
+
+    Notes
+    -----
+    The spline is not-a-knot (natural for 2 or 3 points) and is not
+    extrapolated: outside the table √g_xx is NaN, so a sheet wider than the
+    table is refused rather than given invented values. ``Table.from_file``
+    reads the two columns from a text or CSV file.
+
+    .. math::
+
+        \sqrt{g_{xx}(y)} = S(y), \qquad S(y_k) = s_k, \quad S \in C^2[y_0, y_{n-1}].
     """
 
     kind = "table"
@@ -387,7 +542,34 @@ class Table(DiagonalMetric):
 
 
 class Expression(Metric):
-    """√g_xx(x, y) written as text, g_xy = 0, g_yy = 1. See :func:`compile_expression`."""
+    r"""√g_xx(x, y) written as text, with g_xy = 0, g_yy = 1.
+
+    Parameters
+    ----------
+    sqrt_gxx : str
+        An arithmetic expression of the material coordinates x and y, e.g.
+        ``"1 - y/63.66"`` or ``"0.7*exp(-y/12) + 0.3*exp(-y/36)"``. It may use
+        numbers, ``x``, ``y``, ``pi``, ``e``, ``+ - * / **``, parentheses and the
+        functions of :data:`ALLOWED_NAMES`; see :func:`compile_expression`. It
+        is parsed into a closure once, never passed to ``eval``.
+
+    Raises
+    ------
+    MetricError
+        If the text does not parse, uses another name or construct, or is too
+        long; when a sheet is built, if √g_xx is not finite and positive on
+        one of its atoms or bond midpoints (the message names the row y).
+
+    Notes
+    -----
+    .. math::
+
+        g = \begin{pmatrix} f(x, y)^2 & 0 \\ 0 & 1 \end{pmatrix},
+        \qquad f = \text{the expression}.
+
+    Unlike :class:`DiagonalMetric` an expression may depend on x; the
+    Gauss–Bonnet bound (Eq. `G-B6`) accepts it when it does not.
+    """
 
     kind = "expression"
 
@@ -421,7 +603,30 @@ class Expression(Metric):
 
 
 class Tensor(Metric):
-    """General symmetric metric: g_xx, g_xy, g_yy each an expression of (x, y)."""
+    r"""A general symmetric metric: g_xx, g_xy, g_yy each an expression of (x, y).
+
+    Parameters
+    ----------
+    gxx, gxy, gyy : str, optional
+        Expressions of x and y (the same language as :class:`Expression`) for
+        the three components; the defaults "1", "0", "1" are the flat metric.
+        These are components of g itself, not square roots.
+
+    Raises
+    ------
+    MetricError
+        If an expression does not parse; when a sheet is built, if g is not
+        finite and positive definite at one of its atoms or bond midpoints.
+
+    Notes
+    -----
+    .. math::
+
+        dr^2 = g_{xx}\,dx^2 + 2g_{xy}\,dx\,dy + g_{yy}\,dy^2,
+        \qquad g_{xx} > 0, \quad g_{xx}g_{yy} - g_{xy}^2 > 0,
+
+    the line element of the paper's introduction (Eq. (1)).
+    """
 
     kind = "tensor"
 
@@ -444,15 +649,73 @@ _KINDS: dict[str, type[Metric]] = {
 
 
 def parse(text: str) -> Expression:
-    """√g_xx(x, y) from an expression, e.g. ``parse("1 - y/63.66")``."""
+    r"""The metric √g_xx(x, y) = ``text``, g_xy = 0, g_yy = 1: an :class:`Expression`.
+
+    Parameters
+    ----------
+    text : str
+        An expression of x and y, e.g. ``"1 - y/63.66"`` (Eq. `linear_metric`
+        with √g0 = 1 and R = 200/π) or ``"1/(1 + y/2)"`` (Fig. `trumpet` b).
+
+    Returns
+    -------
+    Expression
+
+    Raises
+    ------
+    MetricError
+        If the text does not parse or uses a name outside :data:`ALLOWED_NAMES`.
+
+    Notes
+    -----
+    .. math::
+
+        \sqrt{g_{xx}(x, y)} = \texttt{text}(x, y).
+
+    ``aseleaf.strip`` and ``aseleaf.cylinder`` call this for a metric given as
+    a string.
+
+    Examples
+    --------
+    >>> float(parse("1 - y/63.66").sqrt_gxx(0.0, 63.66 / 2))
+    0.5
+    """
     return Expression(text)
 
 
 def from_dict(spec: dict[str, Any] | Metric) -> Metric:
-    """Rebuild a metric from :meth:`Metric.todict` output or a config's ``[metric]`` table.
+    r"""Rebuild a metric from :meth:`Metric.todict` output or a config's ``[metric]`` table.
 
-    ``{"sqrt_gxx": "..."}`` without a kind is an expression; ``{"kind": "table",
-    "file": path}`` reads a two-column file.
+    Parameters
+    ----------
+    spec : dict or Metric
+        ``{"kind": K, ...}`` with K one of linear, exponentials, inverse, table,
+        expression, tensor and the keyword arguments of that class
+        (``{"kind": "linear", "sqrt_g0": 1.0, "R": 63.66}``);
+        ``{"sqrt_gxx": "..."}`` without a kind is an expression;
+        ``{"kind": "table", "file": path}`` reads a two-column file. A Metric
+        is returned as it is.
+
+    Returns
+    -------
+    Metric
+
+    Raises
+    ------
+    MetricError
+        If ``spec`` is not a dict, has no kind and no sqrt_gxx, names an
+        unknown kind or unknown keys (the message lists the valid ones), or
+        the class refuses its values.
+
+    Notes
+    -----
+    The round trip ``from_dict(m.todict())`` gives a metric with the same
+    g_αβ(x, y) everywhere, which is how a trajectory remembers the metric of
+    Eq. `energy2`:
+
+    .. math::
+
+        g^{\text{rebuilt}}_{\alpha\beta}(x, y) = g_{\alpha\beta}(x, y).
     """
     if isinstance(spec, Metric):
         return spec

@@ -140,7 +140,8 @@ def drop_point(sols: list[Solution], fraction: float = 0.25) -> dict:
 
 
 def match_1p2075(sols: list[Solution], target: float = 1.2075) -> dict:
-    """θf on the branch where E·200/L = target (Fig. `strip_comparison2`, NOTES)."""
+    """θf on the branch where E·200/L = target (Fig. `strip_comparison2`; docs/paper_notes.md,
+    "1.2075 is an energy per length")."""
     f = [s.energy() * math.pi / s.theta_f - target for s in sols]  # 200/L = π/θf for R=200/π
     for a, b, fa, fb in zip(sols, sols[1:], f, f[1:], strict=False):
         if fa > 0 >= fb:
@@ -279,7 +280,7 @@ def main(argv=None) -> None:
                 "psidot_zero_counts": sorted({len(s.psidot_zeros()) for s in sols}),
                 "min_self_distance": min(self_distance(s) for s in sols[:: max(1, len(sols)
                                                                                 // 20)]),
-                "last": sols[-1].to_dict(),
+                "last": sols[-1].todict(),
             }
         full = sols_by_key[("arclength-multi", C1, C2)] + sols_by_key.get(
             ("insert-multi", C1, C2), [])[1:]

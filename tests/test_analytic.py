@@ -5,6 +5,7 @@ import pytest
 from scipy.optimize import brentq
 
 from aseleaf import analytic as an
+from aseleaf.errors import InputError
 
 TOL = 1e-9
 OMEGAS = [0.3, 0.7, 1.0, 1.5, np.sqrt(3.0), 3.0]  # both sides of ω = 1 (√g0 = 2)
@@ -88,6 +89,25 @@ def test_constant_bending_as_printed(w):
     got = (sol.r1_m3, sol.r2_m3, sol.r3_m3, sol.l_m3)
     for v_m3, ref_m3 in zip(got, (r1, r2, r3, l), strict=True):
         np.testing.assert_allclose(v_m3, ref_m3, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("w", [0.5, 2.0])
+def test_Bcond2_needs_the_factor_iw_over_theta0(w):
+    """docs/paper_notes.md, "Bcond2: a factor of 2": B(θ0⁻² − 1) = −(iω/θ0) B×A, not iω/2θ0.
+
+    A and B are read off Eq. `sol` (r̂2 = A + Re[B e^(iθ/θ0)], Eq. `solform`).
+    """
+    t0 = 1.0 / np.sqrt(1.0 + w**2)
+    A = np.array([0.0, 1.0 - t0**2, -w * t0**2])
+    B = np.array([1j * t0, t0**2, w * t0**2])
+    th = np.linspace(0.0, 9.0, 40)
+    r2_m3 = A + (B[None, :] * np.exp(1j * th / t0)[:, None]).real
+    np.testing.assert_allclose(r2_m3, an.constant_bending(th, w).r2_m3, atol=1e-13)
+    assert abs(B @ B) < 1e-14 and (B @ B.conj()).real == pytest.approx(2 * t0**2)  # Eq. Bcond
+    np.testing.assert_allclose(A, 1j * w / (2 * t0) * np.cross(B, B.conj()), atol=1e-14)
+    lhs = B * (t0**-2 - 1.0)
+    np.testing.assert_allclose(lhs, -1j * w / t0 * np.cross(B, A), atol=1e-14)
+    assert np.abs(lhs + 1j * w / (2 * t0) * np.cross(B, A)).max() > 0.1  # as printed
 
 
 @pytest.mark.parametrize("phidot, psidot", [(0.7, 0.0), (0.7, -1.3), (0.0, 2.0), (-1.1, 0.4)])
@@ -247,8 +267,9 @@ def test_strip_positions_follow_frame():
     (lambda: an.sqrt_g0_from_omega(0.0), "0.0"),
     (lambda: an.strip_positions(np.zeros((1, 3)), 0.9, 1.0), "0.9"),
     (lambda: an.integrate_frame(np.cos, np.sin, [0, 1], r2_0=(1, 1, 0)), r"\[1. 1. 0.\]"),
-    (lambda: an.integrate_frame(np.cos, np.sin, [1, 0]), "sorted"),
+    (lambda: an.integrate_frame(np.cos, np.sin, [1, 0]), r"sorted.*theta\[1\] = 0"),
+    (lambda: an.integrate_frame(np.cos, np.sin, [[0, 1]]), r"1-D.*\(1, 2\)"),
 ])
 def test_bad_input_raises(call, value):
-    with pytest.raises(ValueError, match=value):
+    with pytest.raises(InputError, match=value):
         call()

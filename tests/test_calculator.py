@@ -161,8 +161,9 @@ def test_todict_rebuilds_the_calculator():
 def test_continuum_limit_matches_eq_continuum_energy():
     """Homogeneous strain of a periodic two-layer sheet: energy per atom = Eq. continuum_energy.
 
-    NOTES.md: the printed sign of 2ε_xy ε_xz in the 8√2 bracket is a typo; with
-    ε = ½(FᵀF − 1) the lattice matches the corrected formula at any strain.
+    The printed sign of 2ε_xy ε_xz in the 8√2 bracket is a typo; with ε = ½(FᵀF − 1)
+    the lattice matches the corrected formula at any strain (docs/paper_notes.md,
+    "continuum_energy: the sign in the 8√2 bracket").
     """
     continuum = pytest.importorskip("aseleaf.continuum")
     rng = np.random.default_rng(11)

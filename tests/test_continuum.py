@@ -17,6 +17,7 @@ from aseleaf.continuum import (
     strip_energy_scale,
     two_layer_thickness,
 )
+from aseleaf.errors import InputError
 
 rng = np.random.default_rng(7)
 
@@ -47,7 +48,7 @@ def test_strain_of_rigid_rotation_is_zero():
 
 
 def test_strain_rejects_bad_shape():
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(InputError, match=r"shape \(\.\.\., 3, 3\), got \(2, 2\)"):
         strain(np.eye(2), np.eye(3))
 
 
@@ -63,7 +64,7 @@ def test_isotropic_strain_by_hand():
 
 
 def test_coupling_sign_spot_value():
-    # ε_xy = ε_xz = 1: 38·2 + 32 + 8√2(−2·1·1) = 108 − 16√2 (the corrected "−", NOTES)
+    # ε_xy = ε_xz = 1: 38·2 + 32 + 8√2(−2·1·1) = 108 − 16√2 (the corrected "−", docs/paper_notes.md)
     eps = np.zeros((3, 3))
     eps[0, 1] = eps[1, 0] = eps[0, 2] = eps[2, 0] = 1.0
     assert energy_density(eps) == pytest.approx((108 - 16 * math.sqrt(2)) / 24)
@@ -139,7 +140,9 @@ def test_two_layer_thickness():
 
 def test_strip_energy_rejects_bad_input():
     phi, psi, theta = analytic(11)
-    with pytest.raises(ValueError, match="match theta"):
+    with pytest.raises(InputError, match="match theta"):
         dominant_energy(phi[:-1], psi, theta, 1.0, 1.0, 1.0)
-    with pytest.raises(ValueError, match="R must be positive"):
+    with pytest.raises(InputError, match="R must be positive, got 0.0"):
         strip_energy_scale(1.0, 1.0, 0.0)
+    with pytest.raises(InputError, match="g0 must be positive, got -1"):
+        dominanta_energy(phi, psi, theta, -1.0, 1.0, 1.0, 1.0)

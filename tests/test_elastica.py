@@ -1,4 +1,5 @@
-"""Eq. `VAR4`, its periodic solutions and the numbers of Figs. `strip_comparison(2)`."""
+"""Eq. `VAR4`, its periodic solutions and the numbers of Figs. `strip_comparison`,
+`strip_comparison2`."""
 
 import json
 import math
@@ -8,6 +9,7 @@ import pytest
 
 from aseleaf import elastica as el
 from aseleaf.continuum import PAPER_R
+from aseleaf.errors import InputError
 from aseleaf.shape import frame_positions
 
 PAPER_IC = (-9.26053, 1.8129, -4.4599)  # caption of Fig. strip_comparison
@@ -47,10 +49,22 @@ def test_shoot_recovers_paper_initial_values(exact):
     assert exact.theta_f == pytest.approx(math.pi, abs=1e-12)
     assert exact.sqrt_g0 == pytest.approx(4 / 3, abs=1e-10)
     assert exact.max_periodicity_residual < 1e-9 and exact.H_drift < 1e-9
-    # agreement to 2-3 units of the last printed digit (see the report / NOTES discussion)
+    # agreement to 1-4 units of the last printed digit (docs/paper_notes.md, "The shooting numbers")
     assert abs(exact.u4 - PAPER_IC[0]) < 3e-5
     assert abs(exact.phidot0 - PAPER_IC[1]) < 2e-4
     assert abs(exact.px - PAPER_IC[2]) < 4e-4
+
+
+def test_VAR2a_second_derivative_of_r1(exact):
+    """docs/paper_notes.md, "VAR2;a": r̂1″ = −(φ̇²+1)r̂1 − φ̇ψ̇ r̂2 + (φ̇′+ψ̇) r̂3 (Eq. `ode2`)."""
+    th, h = np.linspace(0.3, 2.8, 11), 1e-4
+    y, yp, ym = exact.state(th), exact.state(th + h), exact.state(th - h)
+    r1, r2 = y[:, 3:6], y[:, 6:9]
+    phi, psi = y[:, 2:3], y[:, 1:2]
+    dphi = (yp[:, 2:3] - ym[:, 2:3]) / (2 * h)
+    r1pp = (yp[:, 3:6] - 2 * r1 + ym[:, 3:6]) / h**2
+    want = -(phi**2 + 1) * r1 - phi * psi * r2 + (dphi + psi) * np.cross(r1, r2)
+    np.testing.assert_allclose(r1pp, want, atol=1e-6)
 
 
 def test_solution_has_the_reversal_symmetry(paper):
@@ -128,7 +142,7 @@ def test_frame_drives_frame_positions(exact):
     np.testing.assert_allclose(u_i3[1] - u_i3[0], [lam, 0, 0], atol=1e-8)
     np.testing.assert_allclose(u_i3[3] - u_i3[2], [lam, 0, 0], atol=1e-8)
     assert lam == pytest.approx(150.0, rel=1e-10)  # 200 / (4/3)
-    summary = json.loads(json.dumps(exact.to_dict()))
+    summary = json.loads(json.dumps(exact.todict()))
     assert summary["energy"] == pytest.approx(exact.energy())
 
 
@@ -163,15 +177,24 @@ def test_arclength_continuation_reports_each_solution(branch):
 
 
 def test_errors_name_the_bad_value():
-    with pytest.raises(ValueError, match="sqrt_g0 must exceed 1, got 0.5"):
+    with pytest.raises(InputError, match="sqrt_g0 must exceed 1, got 0.5"):
         el.shoot(0.5, math.pi)
-    with pytest.raises(ValueError, match="method"):
+    with pytest.raises(InputError, match="theta_f must be positive, got -1"):
+        el.shoot(4 / 3, -1.0)
+    with pytest.raises(InputError, match="C1=0"):
+        el.shoot(4 / 3, math.pi, C1=0.0)
+    with pytest.raises(InputError, match="segment_length must be positive, got 0"):
+        el.shoot(4 / 3, math.pi, segment_length=0.0)
+    with pytest.raises(InputError, match="method"):
         next(el.iter_continuation(4 / 3, 4.0, method="euler"))
+    with pytest.raises(InputError, match="phidot0 ≠ 0"):
+        el.integrate(-9.26, 0.0, -4.46)
     with pytest.raises(el.ShootingError, match="zero"):
         el.integrate(*PAPER_IC, theta_max=2.0)
     sol = el.integrate(*PAPER_IC)
-    with pytest.raises(ValueError, match="theta must lie in"):
+    with pytest.raises(InputError, match="theta must lie in"):
         sol.state([sol.theta_f + 1.0])
+    assert issubclass(InputError, ValueError)
 
 
 def test_insert_continuation_takes_long_steps(branch):

@@ -80,7 +80,10 @@ def test_cli_paper_list_and_unknown(capsys, tmp_path):
 
 
 def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
-    """NOTES.md: 1.2075 is E·200/L on the 2:3 branch, not a total energy."""
+    """1.2075 is E·200/L on the 2:3 branch, not a total energy.
+
+    docs/paper_notes.md, "1.2075 is an energy per length".
+    """
     s = paper.make("strip_comparison2", tmp_path, quick=True)
     assert s["theta_f_of_paper_value_over_pi"] == pytest.approx(1.1305, abs=1e-3)
     sol = s["solution_at_paper_value"]

@@ -28,7 +28,7 @@ def make(out: Path, quick: bool = False) -> dict:
     if not quick:
         starts["flat + noise"] = None
     summary = {"one_period": r1.todict(), "three_times_one_period": 3 * r1.energy,
-               "euler_lagrange_long_wave": long_wave.to_dict(),
+               "euler_lagrange_long_wave": long_wave.todict(),
                "paper": {"composite": 4.08, "three_times_one_period": 3 * 1.37}, "runs": {}}
     files, best = [], None
     for label, start in starts.items():

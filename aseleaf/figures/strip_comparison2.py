@@ -2,10 +2,11 @@
 
 The paper compares its lowest-energy solution, "energy 1.2075 𝒦a³", with the
 θf = π solution of Fig. `strip_comparison`. That number is E·200/L, the
-energy per length rescaled to L = 200 (NOTES.md): on the C1:C2 = 2:3 branch it
-is reached at θf = 1.1305π. The branch goes on (see examples/elastica_branch.py)
-and E·200/L keeps falling towards the helix limit; this figure draws the
-θf = π, 1.1305π and a long solution, all scaled by R = 200/π.
+energy per length rescaled to L = 200 (docs/paper_notes.md, "1.2075 is an
+energy per length"): on the C1:C2 = 2:3 branch it is reached at θf = 1.1305π.
+The branch goes on (see examples/elastica_branch.py) and E·200/L keeps falling
+towards the helix limit; this figure draws the θf = π, 1.1305π and a long
+solution, all scaled by R = 200/π.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ def make(out: Path, quick: bool = False) -> dict:
         "files": [str(f) for f in files],
         "theta_f_of_paper_value": theta_match,
         "theta_f_of_paper_value_over_pi": theta_match / math.pi,
-        "solution_at_paper_value": match.to_dict(),
+        "solution_at_paper_value": match.todict(),
         "total_energy_at_paper_value": match.energy(),
         "branch": [{"theta_f_over_pi": s.theta_f / math.pi, "E": s.energy(),
                     "E_200_over_L": _scaled_energy(s)} for s in branch],

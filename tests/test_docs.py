@@ -95,6 +95,21 @@ def test_every_cited_label_is_in_the_table():
     assert not missing, "labels cited but not in docs/equations.md:\n" + "\n".join(missing)
 
 
+def test_tests_and_files_named_in_the_docs_exist():
+    """Every ``tests/x.py::name`` (or ``::name`` after it) in docs/*.md is a test; links resolve."""
+    for md in sorted(DOCS.glob("*.md")):
+        text = md.read_text(encoding="utf-8")
+        current = None
+        for m in re.finditer(r"(tests/test_\w+\.py)?::(\w+)|(tests/test_\w+\.py)", text):
+            current = m.group(1) or m.group(3) or current
+            assert current is not None and (ROOT / current).is_file(), (md.name, m.group(0))
+            if m.group(2):
+                assert f"def {m.group(2)}(" in (ROOT / current).read_text(encoding="utf-8"), (
+                    md.name, current, m.group(2))
+        for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text):
+            assert (md.parent / target).exists(), (md.name, target)
+
+
 def _paper_source() -> Path | None:
     for candidate in (os.environ.get("ASELEAF_PAPER_TEX"),
                       ROOT.parent / "shared" / "paper" / "leaf-edge.tex"):

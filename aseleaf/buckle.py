@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from ase import Atoms
 
+from .calculator import fmax
 from .cylinder_grid import cylinder_sheet
 from .errors import InputError
 from .rim import rim_measures
@@ -56,21 +56,37 @@ class Buckling:
                 "steps": self.steps}
 
 
+def _stage_history(path: Path, scratch: Atoms, k: int, name: str, offset: int
+                   ) -> list[dict[str, Any]]:
+    """One row per frame of stage k's trajectory (a later stage's first frame skipped)."""
+    from ase.io import read
+
+    rows = []
+    for frame in read(path, ":")[(1 if k else 0):]:
+        scratch.positions = frame.positions
+        row = rim_measures(scratch)
+        rows.append({"step": offset + int(frame.info["step"]), "stage": k, "optimizer": name,
+                     "energy": float(frame.get_potential_energy()),
+                     "fmax": fmax(frame.get_forces()), "ripples": row["ripples"],
+                     "amplitude": row["amplitude"], "rim_radius": row["rim_radius"]})
+    return rows
+
+
 def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
            trajectories: Sequence[str | Path] | None = None, every: int = 100,
-           onset_amplitude: float = 0.3) -> Buckling:
+           onset_amplitude: float = 0.3, checkpoint_dir: str | Path | None = None) -> Buckling:
     """Relax a cylinder stage by stage and watch its rim (default :data:`STAGES`).
 
     ``stages`` is a sequence of (optimizer, fmax, steps); each starts where
     the last ended. Every ``every`` steps a frame is written and its rim
-    measured; ``trajectories`` (one path per stage, or None for scratch
-    files) keeps them, each loadable by :func:`aseleaf.load`. ``atoms`` is
+    measured; ``trajectories`` (one path per stage, or None for files in
+    ``checkpoint_dir`` or a scratch folder) keeps them, each loadable by
+    :func:`aseleaf.load`. With ``checkpoint_dir`` each stage is checkpointed
+    there (``stageK.npz``) and a second call resumes: finished stages return
+    at once, the one that was stopped continues step for step. ``atoms`` is
     left at the end of the last stage.
     """
     import tempfile
-    import time
-
-    from ase.io import read
 
     from .relax import relax
 
@@ -81,36 +97,29 @@ def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
     if trajectories is not None and len(trajectories) != len(stages):
         raise InputError(f"give one trajectory per stage ({len(stages)}), got "
                          f"{len(trajectories)}")
-    a = sheet.get("a", 1.0)
-    t0 = time.perf_counter()
-    done, history, offset = [], [], 0
+    done, history, offset, wall = [], [], 0, 0.0
     scratch = atoms.copy()
     scratch.calc = atoms.calc
     with tempfile.TemporaryDirectory(prefix="aseleaf-buckle-") as tmp:
+        folder = Path(checkpoint_dir or tmp)
+        folder.mkdir(parents=True, exist_ok=True)
         for k, (name, f, n) in enumerate(stages):
-            path = Path(tmp) / f"stage{k}.traj" if trajectories is None else Path(trajectories[k])
-            r = relax(atoms, fmax=f, steps=n, optimizer=name, trajectory=path,
-                      traj_interval=every, progress=False)
+            traj = folder / f"stage{k}.traj" if trajectories is None else Path(trajectories[k])
+            ckpt = folder / f"stage{k}.npz" if checkpoint_dir is not None else None
+            r = relax(atoms, fmax=f, steps=n, optimizer=name, trajectory=traj,
+                      traj_interval=every, progress=False, checkpoint=ckpt,
+                      resume=ckpt is not None and ckpt.is_file(),
+                      meta={"buckle_stage": k, "stages": stages})
             if r.interrupted:  # SIGINT/SIGTERM: do not go on to the next stage
                 raise KeyboardInterrupt(f"stopped in stage {k} ({name}) at step {r.steps}")
-            marks = list(range(0, r.steps + 1, every))
-            if marks[-1] != r.steps:
-                marks.append(r.steps)
-            # a later stage starts where the one before ended: skip its first frame
-            for m, frame in list(zip(marks, read(path, ":"), strict=True))[(1 if k else 0):]:
-                scratch.positions = frame.positions
-                row = rim_measures(scratch)
-                history.append({"step": offset + m, "stage": k, "optimizer": name,
-                                "energy": float(frame.get_potential_energy()),
-                                "fmax": float(np.linalg.norm(frame.get_forces(), axis=1).max()),
-                                "ripples": row["ripples"], "amplitude": row["amplitude"],
-                                "rim_radius": row["rim_radius"]})
+            history += _stage_history(traj, scratch, k, name, offset)
             offset += r.steps
+            wall += r.wall_s_total
             scratch.positions = atoms.positions
             done.append({**r.todict(), **rim_measures(scratch)})
+    a = sheet.get("a", 1.0)
     onset = next((h for h in history
                   if h["amplitude"] >= onset_amplitude * a and h["ripples"] > 0), None)
     return Buckling(stages=done, history=history,
                     onset_step=None if onset is None else onset["step"],
-                    onset_ripples=0 if onset is None else onset["ripples"],
-                    wall_s=time.perf_counter() - t0)
+                    onset_ripples=0 if onset is None else onset["ripples"], wall_s=wall)

@@ -5,7 +5,7 @@
 
 The energy landscape of the 600 × 60 × 2 sheet has many minima: where a
 relaxation ends depends on where it starts. Each run here starts the sheet
-with every row at its rest length (:func:`aseleaf.lattice.wave_positions`),
+with every row at its rest length (:func:`aseleaf.starts.waves`),
 the fast term 0.7e^(−y/12) of the metric folded into m_fast waves per period
 and the slow term 0.3e^(−y/36) into m_slow (one generation per term; m_fast =
 m_slow is one generation), relaxes it with FIRE at the paper's metric to fmax

@@ -316,3 +316,36 @@ def test_buckle_stops_on_a_signal(monkeypatch):
     at = aseleaf.cylinder(24, 4, M.Inverse(0.2), noise=1e-2, start="taper")
     with pytest.raises(KeyboardInterrupt, match="stage 0"):
         F.buckle(at, stages=(("FIRE", 1e-3, 20), ("LBFGS", 1e-3, 20)), every=10)
+
+
+def test_buckle_resumes_from_its_stage_checkpoints(tmp_path, monkeypatch):
+    """Stopped in stage 1, a second call ends where an uninterrupted one does."""
+    import sys
+
+    stages = (("FIRE", 1e-6, 60), ("LBFGS", 1e-6, 40))
+
+    def cyl():
+        return aseleaf.cylinder(24, 4, M.Inverse(0.2), noise=1e-2, start="taper")
+
+    whole = cyl()
+    ref = F.buckle(whole, stages=stages, every=10, checkpoint_dir=tmp_path / "whole")
+    R = sys.modules["aseleaf.relax"]
+    real_relax = R.relax
+
+    def dying_relax(atoms, **kw):  # stage 1 stops after 15 of its 40 steps
+        if kw["meta"]["buckle_stage"] == 1:
+            real_relax(atoms, **{**kw, "steps": 15})
+            raise KeyboardInterrupt
+        return real_relax(atoms, **kw)
+
+    monkeypatch.setattr(R, "relax", dying_relax)
+    with pytest.raises(KeyboardInterrupt):
+        F.buckle(cyl(), stages=stages, every=10, checkpoint_dir=tmp_path / "cut")
+    monkeypatch.setattr(R, "relax", real_relax)
+    again = cyl()
+    back = F.buckle(again, stages=stages, every=10, checkpoint_dir=tmp_path / "cut")
+    assert back.steps == ref.steps == 100
+    # the same frames, and the one written where the stop happened (step 60 + 15)
+    assert [h["step"] for h in back.history] == sorted([h["step"] for h in ref.history] + [75])
+    np.testing.assert_allclose(again.positions, whole.positions, atol=1e-10)
+    assert back.stages[-1]["energy"] == pytest.approx(ref.stages[-1]["energy"], rel=1e-12)

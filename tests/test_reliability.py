@@ -149,7 +149,9 @@ def test_killed_cli_run_resumes_to_the_same_result(tmp_path, reference, sig):
         assert summary["interrupted"] and not summary["converged"]
         assert 0 < summary["steps"] < 3000
     summary_stop = summary["steps"] if sig != signal.SIGKILL else None
-    assert main(["relax", "--resume", "--out", str(out), "--quiet"]) == 0
+    # both forms: --resume DIR, and --resume --out DIR
+    form = ["--resume", str(out)] if sig == signal.SIGTERM else ["--resume", "--out", str(out)]
+    assert main(["relax", *form, "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["steps"] == ref["steps"] == 3000
     assert summary["energy"] == pytest.approx(ref["energy"], rel=1e-9)
@@ -173,6 +175,15 @@ def test_resume_with_a_changed_config_says_what_changed(tmp_path, capsys):
     cfg.write_text(CFG.format(steps=80))  # only the step budget changed: fine
     assert main(["relax", str(cfg), "--resume", "--out", str(out), "--quiet"]) == 0
     assert json.loads((out / "summary.json").read_text())["steps"] == 80
+
+
+def test_resume_names_one_folder(tmp_path, capsys):
+    assert main(["relax", "--resume", str(tmp_path / "a"), "--out", str(tmp_path / "b")]) == 2
+    assert "name two folders" in capsys.readouterr().err
+    assert main(["relax", "--resume", str(tmp_path / "none")]) == 2
+    assert "no checkpoint at" in capsys.readouterr().err
+    assert main(["relax"]) == 2
+    assert "give --out DIR (or --resume DIR" in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------- fuzzing

@@ -3,7 +3,7 @@
 (a) √g_xx = 1/(1 + 2πy/300), R∞ = 300/2π (nx = 300): bound 1, the rim
 splays out into a plane and does not ripple. (b) √g_xx = 1/(1 + y/2), same
 R∞: bound 23.9, the rim ripples. Each panel starts on the tapered surface of
-revolution nearest its metric (:func:`aseleaf.lattice.taper_profile`: rows at
+revolution nearest its metric (:func:`aseleaf.starts.taper_profile`: rows at
 radius R∞√g_xx(y) where a unit-speed meridian allows, compressed where it does
 not) with seeded noise, and relaxes through :func:`aseleaf.buckle.buckle`
 (FIRE, then LBFGS). ``quick`` keeps both metrics' character on nx = 96
@@ -47,11 +47,12 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
               layers: int = 2, seed: int = SEED) -> tuple[Any, dict[str, Any]]:
     """Build, relax and measure one panel; writes trumpet_<name>.traj and trumpet_<name>_deep.traj.
 
+    Each stage is checkpointed in ``out/.trumpet_<name>``, so a stopped figure
+    resumes where it stopped when made again into the same folder.
+
     Returns the Atoms at the panel's state (the end of stage :data:`PANEL_STAGE`)
     and a summary; the deep stage's numbers are under ``"deep"``.
     """
-    import tempfile
-
     from ase.io import read
     from ase.io.trajectory import Trajectory
 
@@ -62,15 +63,16 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
                              start="taper")
     stages = sizes["stages"][name]
     panel_traj = out / f"trumpet_{name}.traj"
-    with tempfile.TemporaryDirectory(prefix="trumpet-") as tmp:
-        trajs = [Path(tmp) / f"stage{i}.traj" for i in range(PANEL_STAGE + 1)]
-        trajs += [out / f"trumpet_{name}_deep.traj"] if len(stages) == PANEL_STAGE + 2 else [
-            out / f"trumpet_{name}_stage{i}.traj" for i in range(PANEL_STAGE + 1, len(stages))]
-        run = buckle(atoms, stages=stages, trajectories=trajs, every=sizes["every"])
-        with Trajectory(str(panel_traj), "w") as fh:
-            for i, path in enumerate(trajs[:PANEL_STAGE + 1]):
-                for frame in read(path, ":")[(1 if i else 0):]:
-                    fh.write(frame)
+    state = out / f".trumpet_{name}"  # stage checkpoints and trajectories: a rerun resumes
+    trajs = [state / f"stage{i}.traj" for i in range(PANEL_STAGE + 1)]
+    trajs += [out / f"trumpet_{name}_deep.traj"] if len(stages) == PANEL_STAGE + 2 else [
+        out / f"trumpet_{name}_stage{i}.traj" for i in range(PANEL_STAGE + 1, len(stages))]
+    run = buckle(atoms, stages=stages, trajectories=trajs, every=sizes["every"],
+                 checkpoint_dir=state)
+    with Trajectory(str(panel_traj), "w") as fh:
+        for i, path in enumerate(trajs[:PANEL_STAGE + 1]):
+            for frame in read(path, ":")[(1 if i else 0):]:
+                fh.write(frame)
     deep = atoms
     panel = aseleaf.load(panel_traj)
     d = diagnose(panel)

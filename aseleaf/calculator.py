@@ -26,21 +26,37 @@ __all__ = ["LeafCalculator", "fmax"]
 class LeafCalculator(Calculator):
     """Energy, forces, stress and per-atom energies of a metric sheet (Eq. `energy2`).
 
+    .. math:: E = \frac{\mathcal{K}}{2a}\sum_b \left(|u_b|^2 - r_b^2\right)^2,
+              \qquad u_b = x_j + n_b\,c - x_i,\quad r_b^2 = \Delta_b\cdot g\cdot\Delta_b,
+
+    summed once over the nearest-neighbour bonds b = (i, j) of the lattice,
+    n_b the bond's shift across the x period c = cell[0] (zero off a
+    periodic cell). Forces are −∂E/∂x_i, per-atom energies split each bond's
+    term equally between its atoms, and stress (Voigt, ASE sign) is
+    (1/V)∂E/∂ε over the cell volume V.
+
     Parameters
     ----------
-    sheet:
+    sheet : dict or SheetSpec
         The :class:`~aseleaf.lattice.SheetSpec` fields (nx, ny, layers,
         geometry, period, origin, a) that fix the lattice and its bonds.
-    metric:
+    metric : dict or Metric
         A metric's :meth:`~aseleaf.metric.Metric.todict` (or a Metric).
-    K:
-        The modulus 𝒦 (energy per volume).
+    K : float
+        The modulus 𝒦 (energy per volume); energies are in 𝒦a³.
 
+    Raises
+    ------
+    InputError
+        Without sheet or metric, for K ≤ 0, for a metric that is not
+        positive definite on the sheet, or for Atoms of another size.
+
+    Notes
+    -----
     The bonds are rebuilt from ``sheet`` and ``metric``, so :meth:`todict`
-    is all a trajectory needs to rebuild the calculator. Stress (Voigt, ASE
-    sign: (1/V) ∂E/∂ε) uses the cell volume; only its xx component is
-    physical for an x-periodic strip, which is what
-    ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])`` relaxes.
+    is all a trajectory needs to rebuild the calculator (:func:`aseleaf.load`).
+    Only the xx component of the stress is physical for an x-periodic strip,
+    which is what ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])`` relaxes.
     """
 
     implemented_properties = ["energy", "free_energy", "forces", "stress", "energies"]

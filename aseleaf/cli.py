@@ -297,8 +297,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_info(args) -> int:
-    import numpy as np
-
+    from .calculator import fmax
     from .io import read_frames
     from .sheet import load
 
@@ -316,7 +315,7 @@ def cmd_info(args) -> int:
         "K": calc.parameters["K"],
         "period": float(atoms.cell[0, 0]) if atoms.pbc[0] else None,
         "energy": float(atoms.get_potential_energy()),
-        "fmax": float(np.sqrt((forces**2).sum(axis=1)).max()),
+        "fmax": fmax(forces),
     }
     if args.json:
         print(json.dumps(info, indent=2))

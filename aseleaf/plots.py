@@ -275,19 +275,19 @@ def read_convergence(traj_path: str | Path, interval: int | None = None
     """
     from ase.io import read
 
+    from .calculator import fmax
     from .io import read_frames
 
     read_frames(traj_path, -1)  # a missing or unreadable file: a clear InputError
     frames = read(str(traj_path), index=":", format="traj")
-    energy, fmax, step = [], [], []
+    energy, fmax_k, step = [], [], []
     for k, at in enumerate(frames):
         calc = at.calc
         if calc is None or "energy" not in calc.results or "forces" not in calc.results:
             raise InputError(f"{str(traj_path)!r}: frame {k} carries no energy and forces; a "
                              "convergence plot needs the frames an optimizer wrote")
         energy.append(float(calc.results["energy"]))
-        f_i3 = np.asarray(calc.results["forces"])
-        fmax.append(float(np.sqrt((f_i3**2).sum(axis=1)).max()))
+        fmax_k.append(fmax(calc.results["forces"]))
         step.append(at.info.get("step"))
     if all(s is not None for s in step):
         x, xlabel = np.asarray(step, dtype=float), "optimizer step"
@@ -295,7 +295,7 @@ def read_convergence(traj_path: str | Path, interval: int | None = None
         x, xlabel = np.arange(len(frames)) * float(interval), f"optimizer step (frame × {interval})"
     else:
         x, xlabel = np.arange(len(frames), dtype=float), "trajectory frame"
-    return {"step": x, "energy": np.asarray(energy), "fmax": np.asarray(fmax),
+    return {"step": x, "energy": np.asarray(energy), "fmax": np.asarray(fmax_k),
             "xlabel": xlabel}
 
 

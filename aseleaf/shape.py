@@ -15,6 +15,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .errors import InputError
+
 #: frame(θ_m) -> (l_m3, r2_m3, r3_m3): centre line and frame vectors at angles θ_m.
 Frame = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -34,14 +36,14 @@ def frame_positions(
     """
     X = np.asarray(material_i3, dtype=float)
     if X.ndim != 2 or X.shape[1] != 3:
-        raise ValueError(f"material positions must have shape (N, 3), got {X.shape}")
+        raise InputError(f"material positions must have shape (N, 3), got {X.shape}")
     if not R > 0:
-        raise ValueError(f"R must be positive, got {R!r}")
+        raise InputError(f"R must be positive, got {R!r}")
     theta_i = X[:, 0] / R
     shift_i = np.zeros_like(theta_i)
     if theta_period is not None:
         if wavelength is None:
-            raise ValueError("a periodic frame needs its wavelength as well as theta_period")
+            raise InputError("a periodic frame needs its wavelength as well as theta_period")
         turns_i = np.floor(theta_i / theta_period)
         theta_i = theta_i - turns_i * theta_period
         shift_i = turns_i * wavelength

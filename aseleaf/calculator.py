@@ -24,7 +24,7 @@ __all__ = ["LeafCalculator", "fmax"]
 
 
 class LeafCalculator(Calculator):
-    """Energy, forces, stress and per-atom energies of a metric sheet (Eq. `energy2`).
+    r"""Energy, forces, stress and per-atom energies of a metric sheet (Eq. `energy2`).
 
     .. math:: E = \frac{\mathcal{K}}{2a}\sum_b \left(|u_b|^2 - r_b^2\right)^2,
               \qquad u_b = x_j + n_b\,c - x_i,\quad r_b^2 = \Delta_b\cdot g\cdot\Delta_b,

@@ -22,7 +22,7 @@ from ase import Atoms
 
 from .cylinder_grid import as_grid, cylinder_radius, cylinder_sheet, grid_faces, mid_surface
 from .errors import InputError
-from .metric import DiagonalMetric, Expression, Metric, from_dict
+from .metric import Metric, YProfile, from_dict, y_profile
 
 __all__ = ["gauss_bonnet_bound", "axisymmetric_profile", "angle_sums", "GaussBonnet",
            "gauss_bonnet"]
@@ -31,32 +31,24 @@ __all__ = ["gauss_bonnet_bound", "axisymmetric_profile", "angle_sums", "GaussBon
 # ---------------------------------------------------------------------------
 # The bound, Eq. `G-B6`, and the axisymmetric embedding it comes from
 # ---------------------------------------------------------------------------
+def _profile(metric: Metric) -> YProfile:
+    """√g_xx(y) and its slope (Eq. `G-B6`), or a clear error for a metric without one."""
+    try:
+        return y_profile(metric)
+    except InputError as exc:
+        raise InputError(f"the Gauss–Bonnet bound needs √g_xx of y alone with g_yy = 1 "
+                         f"({exc})") from None
+
+
 def _dsqrt_gxx(metric: Metric, y: np.ndarray) -> np.ndarray:
     """∂√g_xx/∂y for a metric whose √g_xx depends on y alone (Eq. `G-B6`'s slope)."""
     y = np.asarray(y, dtype=float)
-    if isinstance(metric, DiagonalMetric):
-        return np.asarray(metric.dsqrt_gxx(y), dtype=float)
-    if isinstance(metric, Expression):
-        x_k = np.linspace(0.0, 10.0, 5)
-        y0 = float(np.ravel(y)[0])
-        s_k = np.concatenate([np.broadcast_to(metric.sqrt_gxx(x_k, np.full_like(x_k, yk)),
-                                              x_k.shape) for yk in (y0, y0 + 1.0)]).reshape(2, 5)
-        if np.ptp(s_k, axis=1).max() > 1e-12 * max(1.0, float(np.abs(s_k).max())):
-            raise InputError(f"the Gauss–Bonnet bound needs √g_xx of y alone; {metric.text!r} "
-                             "depends on x")
-        h = 1e-5 * np.maximum(1.0, np.abs(y))
-        zero = np.zeros_like(y)
-        return (metric.sqrt_gxx(zero, y + h) - metric.sqrt_gxx(zero, y - h)) / (2 * h)
-    raise InputError(f"the Gauss–Bonnet bound needs a metric with √g_xx(y) and g_yy = 1 "
-                     f"(linear, exponentials, inverse, table or expression), got {metric!r}")
+    return np.broadcast_to(_profile(metric).dsqrt_gxx(y), y.shape).astype(float)
 
 
 def _sqrt_gxx(metric: Metric, y: np.ndarray) -> np.ndarray:
     y = np.asarray(y, dtype=float)
-    _dsqrt_gxx(metric, y[:1])  # refuses metrics without a √g_xx(y)
-    if isinstance(metric, Expression):
-        return np.broadcast_to(metric.sqrt_gxx(np.zeros_like(y), y), y.shape).astype(float)
-    return np.asarray(metric.sqrt_gxx(y), dtype=float)
+    return np.broadcast_to(_profile(metric).sqrt_gxx(y), y.shape).astype(float)
 
 
 def gauss_bonnet_bound(metric: Metric | dict, R_inf: float, y: float = 0.0) -> float:

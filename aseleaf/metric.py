@@ -787,8 +787,10 @@ def y_profile(metric: Metric | dict) -> YProfile:
             y = np.asarray(y, dtype=float)
             return np.sqrt(np.broadcast_to(metric.tensor(np.zeros_like(y), y)[0], y.shape))
     else:
-        raise MetricError(f"{metric.describe()} is not a metric of y alone with g_xy = 0 and "
-                          "g_yy = 1")
+        why = ("depends on x" if "x" in getattr(metric, "variables", ())
+               else "has g_xy ≠ 0 or g_yy ≠ 1")
+        raise MetricError(f"{metric.describe()} {why}; it is not a metric √g_xx(y) of y alone "
+                          "with g_xy = 0 and g_yy = 1")
 
     def ds(y):
         y = np.asarray(y, dtype=float)

@@ -142,6 +142,8 @@ def _compile_node(node: ast.AST, text: str) -> Scalar:
             raise MetricError(f"{name}() takes exactly one argument in {text!r}")
         func, arg = _FUNCTIONS[name], _compile_node(node.args[0], text)
         return lambda x, y: func(arg(x, y))
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.BitXor):
+        raise MetricError(f"'^' is not a power in {text!r}: use ** for powers (y**2, not y^2)")
     raise MetricError(f"{type(node).__name__} is not allowed in a metric expression "
                       f"({text!r}); use numbers, {', '.join(ALLOWED_NAMES)}, + - * / ** "
                       "and parentheses")

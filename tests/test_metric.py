@@ -133,3 +133,8 @@ def test_check_names_the_bad_row(m, match):
 def test_from_dict_errors(spec, match):
     with pytest.raises(InputError, match=match):
         M.from_dict(spec)
+
+
+def test_caret_is_explained_as_not_a_power():
+    with pytest.raises(M.MetricError, match=r"use \*\* for powers"):
+        M.parse("1 - y^2/20")

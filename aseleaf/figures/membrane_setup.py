@@ -64,6 +64,8 @@ from ..metric import Exponentials
 
 LABEL = "Membrane_setup"
 TERMS = ((0.7, 12.0), (0.3, 36.0))
+#: "waves": the registry's wave start (aseleaf.starts.waves) at the paper's metric;
+#: "ramp": the metric ramped in stages from the flat start (a schedule, not a shape)
 STARTS = ("waves", "ramp")
 
 

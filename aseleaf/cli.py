@@ -275,6 +275,8 @@ def cmd_paper(args) -> int:
 
     # not NAME.json: a resumable figure keeps its run state there (Membrane_setup.json)
     write_json_atomic(Path(args.out) / f"{args.name}_summary.json", summary)
+    if summary.get("headline"):
+        print(f"{args.name}: {summary['headline']}")
     for f in summary.get("files", []):
         print(f)
     return 0

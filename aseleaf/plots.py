@@ -41,6 +41,17 @@ def new_figure(**kwargs) -> Figure:
     return Figure(**kwargs)
 
 
+def quick_note(quick: bool, fmax: float, converged: bool) -> str:
+    """What a figure's title and summary must say of a relaxation that stopped early.
+
+    "quick: fmax …, not converged" for a quick figure, "fmax …, not converged"
+    for a full one, "" when it converged.
+    """
+    if converged:
+        return ""
+    return ("quick: " if quick else "") + f"fmax {fmax:.1e}, not converged"
+
+
 def check_suffix(path: str | Path) -> Path:
     path = Path(path)
     if path.suffix.lower() not in FORMATS:

@@ -281,3 +281,9 @@ def test_membrane_generations_example_compares_starts(tmp_path):
     assert _is_picture(tmp_path / "generations.png")
     with pytest.raises(SystemExit):
         example.main(["--out", str(tmp_path), "--waves", "9"])
+
+
+def test_quick_note_says_when_a_relaxation_stopped_early():
+    assert plots.quick_note(True, 6.7e-3, False) == "quick: fmax 6.7e-03, not converged"
+    assert plots.quick_note(False, 2e-3, False) == "fmax 2.0e-03, not converged"
+    assert plots.quick_note(True, 1e-5, True) == ""

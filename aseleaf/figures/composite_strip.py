@@ -46,8 +46,12 @@ def make(out: Path, quick: bool = False) -> dict:
             best = (label, r)
     label, r = best
     summary["lowest"] = label
+    note = plots.quick_note(quick, r.fmax, r.converged)
+    summary["headline"] = (f"3λ, 3L: lowest E = {r.energy:.6f} K a^3 from {label}"
+                           + (f" ({note})" if note else ""))
     for suffix in (".png", ".pdf"):
         files.append(plots.render_sheet(r.atoms, out / f"composite_strip{suffix}",
-                                        title=f"3λ, 3L from {label}: E = {r.energy:.4f} K a³"))
+                                        title=f"3λ, 3L from {label}: E = {r.energy:.4f} K a³"
+                                        + (f"\n{note}" if note else "")))
     summary["files"] = [str(f) for f in files]
     return summary

@@ -241,6 +241,8 @@ def draw(atoms, setup: Setup, out: Path, state: dict[str, Any]) -> list[Path]:
     in the paper's lower panel (axes not to scale: x spans 600 a, y 51 a).
     Below, right: height along material rows y ≈ 0, w/6, w/3, w/2 (w the width).
     """
+    note = plots.quick_note(setup != FULL, fmax(atoms.get_forces()),
+                            state.get("converged", False))
     fig = plots.new_figure(figsize=(10.0, 10.5))
     gs = fig.add_gridspec(2, 2, height_ratios=[1.2, 1.0], width_ratios=[1.0, 1.25],
                           hspace=0.12, wspace=0.3, left=0.08, right=0.95, bottom=0.06, top=0.95)
@@ -252,7 +254,8 @@ def draw(atoms, setup: Setup, out: Path, state: dict[str, Any]) -> list[Path]:
                   r"$\sqrt{g_{xx}} = 0.7e^{-y/12} + 0.3e^{-y/36}$, edge "
                   f"{setup.ratio:.3g}× the bulk" if setup.scale == 1 else
                   f"Fig. Membrane_setup (quick: {setup.nx} × {setup.ny} × 2, decay lengths × "
-                  f"{setup.scale:.3g}), edge {setup.ratio:.3g}× the bulk", fontsize=10)
+                  f"{setup.scale:.3g}), edge {setup.ratio:.3g}× the bulk"
+                  + (f"\n{note}" if note else ""), fontsize=10)
     ax = fig.add_subplot(gs[1, 0])
     plots.material_plane(atoms, ax, color_by="height", horizontal="y")
     ax.set_aspect("auto")
@@ -299,6 +302,7 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     files.append(mesh.export(atoms, out / f"{LABEL}.glb", color_by="energy"))
     files += list(_stage_files(out, setup, setup.stages))
     steps = state["steps"]
+    note = plots.quick_note(quick, fmax(atoms.get_forces()), state.get("converged", False))
     return {
         "figure": LABEL, "nx": setup.nx, "ny": setup.ny, "n_atoms": len(atoms),
         "period": setup.period, "sqrt_gxx_edge": 1.0, "sqrt_gxx_far": setup.sqrt_gxx_far,
@@ -310,5 +314,7 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
         "wall_s_per_1000_steps": 1000 * state["wall_s"] / max(steps, 1),
         "resumed": bool(state.get("resumed", False)),
         "waves": waves(atoms),
+        "headline": f"E = {atoms.get_potential_energy():.6f} K a^3 after {steps} FIRE steps"
+                    + (f" ({note})" if note else ""),
         "files": [str(f) for f in files],
     }

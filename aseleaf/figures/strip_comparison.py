@@ -35,14 +35,19 @@ def make(out: Path, quick: bool = False) -> dict:
     ax_z.set_xlabel("$l^x$")
     ax_y.legend(fontsize=8)
     e = res
+    note = plots.quick_note(quick, e["direct"]["fmax"], e["direct"]["converged"])
+    res["headline"] = (f"analytic {e['analytic_dominant']:.6f}, Euler–Lagrange "
+                       f"{e['euler_lagrange_dominant']:.6f}, direct {e['direct']['energy']:.6f} "
+                       "K a^3" + (f" ({note})" if note else ""))
     ax_y.set_title(f"analytic {e['analytic_dominant']:.4f}, Euler–Lagrange "
                    f"{e['euler_lagrange_dominant']:.4f}, direct {e['direct']['energy']:.4f} "
-                   r"$\mathcal{K}a^3$", fontsize=9)
+                   r"$\mathcal{K}a^3$" + (f"\n{note}" if note else ""), fontsize=9)
     files = [traj]
     for suffix in (".png", ".pdf"):
         files.append(plots.save(fig, out / f"strip_comparison_a{suffix}"))
         files.append(plots.render_sheet(at, out / f"strip_comparison_b{suffix}", tiles=2,
-                                        title="direct minimisation of Eq. energy2"))
+                                        title="direct minimisation of Eq. energy2"
+                                        + (f" ({note})" if note else "")))
     res["files"] = [str(f) for f in files]
     res["centre_line_max_difference"] = float(np.max(np.abs(
         curves["direct minimisation"] - curves["Euler–Lagrange, Eq. VAR4"])))

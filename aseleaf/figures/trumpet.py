@@ -149,11 +149,19 @@ def make(out: Path, quick: bool = False) -> dict[str, Any]:
     for name in ("a", "b"):
         atoms, s = run_panel(name, nx, sizes["ny"][name], ks[name], out, sizes)
         files = [Path(t) for t in s["trajectories"]]
+        note = plots.quick_note(quick, s["fmax"], s["converged"])
         files += draw(atoms, s, out / f"trumpet_{name}",
-                      f"{titles[name]}, R∞ = {s['R_inf']:.3g}, {nx}×{s['ny']}×2")
+                      f"{titles[name]}, R∞ = {s['R_inf']:.3g}, {nx}×{s['ny']}×2"
+                      + (f"\n{note}" if note else ""))
+        s["quick_note"] = note
         files.append(mesh.export(atoms, out / f"trumpet_{name}.glb"))
         summary[name] = s
         summary["files"] += [str(f) for f in files]
+    summary["headline"] = "; ".join(
+        f"({n}) bound {summary[n]['bound']:.3g}: {summary[n]['ripples']} ripples, "
+        f"E = {summary[n]['energy']:.6f} K a^3" + (f" ({summary[n]['quick_note']})"
+                                                   if summary[n]["quick_note"] else "")
+        for n in ("a", "b"))
     path = out / "summary.json"
     summary["files"].append(str(path))
     path.write_text(json.dumps(summary, indent=1, default=float))

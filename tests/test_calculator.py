@@ -5,9 +5,20 @@ import pytest
 from ase.calculators.calculator import PropertyNotImplementedError
 
 import aseleaf
+from aseleaf import continuum
 from aseleaf import metric as M
 from aseleaf._kernels import energy_forces_numpy
 from aseleaf.errors import InputError
+
+try:  # ase >= 3.24
+    from ase.calculators.fd import calculate_numerical_forces, calculate_numerical_stress
+except ImportError:  # ase 3.23, the floor in pyproject.toml: the same differences, on the calc
+    def calculate_numerical_forces(atoms, eps):
+        return atoms.calc.calculate_numerical_forces(atoms, d=eps)
+
+    def calculate_numerical_stress(atoms, eps, voigt):
+        return atoms.calc.calculate_numerical_stress(atoms, d=eps, voigt=voigt)
+
 
 RANDOM_METRIC = M.Tensor(gxx="(1.1 + 0.05*sin(2*pi*x/12) - 0.02*y)**2", gxy="0.03*cos(y)",
                          gyy="1 + 0.01*y*y")
@@ -25,50 +36,26 @@ def _sheet(kind, seed=0, noise=0.15):
     return at
 
 
-def _numeric_forces(at, h=1e-6):
-    f = np.empty((len(at), 3))
-    p0 = at.positions.copy()
-    for i in range(len(at)):
-        for k in range(3):
-            p = p0.copy()
-            p[i, k] += h
-            at.positions = p
-            ep = at.get_potential_energy()
-            p[i, k] -= 2 * h
-            at.positions = p
-            em = at.get_potential_energy()
-            f[i, k] = -(ep - em) / (2 * h)
-    at.positions = p0
-    return f
-
-
 @pytest.mark.parametrize("kind", ["periodic", "free", "cylinder"])
 def test_forces_are_minus_the_energy_gradient(kind):
+    """ASE's central differences, step 1e-6, to 2e-7·max|F| (max|F| = 4.5–11, E = 16–31):
+    truncation O(h²) ≈ 1e-12 and round-off ≈ 1e-16·E/h ≈ 3e-9 are far below it, while a
+    wrong term in the forces (a missing bond, a factor 2) is of order max|F|."""
     at = _sheet(kind)
     f = at.get_forces()
     assert np.abs(f).max() > 1e-2  # a strained sheet: the check is not trivially zero
-    np.testing.assert_allclose(f, _numeric_forces(at), atol=2e-7 * np.abs(f).max())
+    np.testing.assert_allclose(f, calculate_numerical_forces(at, eps=1e-6),
+                               atol=2e-7 * np.abs(f).max())
 
 
 @pytest.mark.parametrize("kind", ["periodic", "free"])
 def test_stress_equals_cell_derivative(kind):
+    """σ = (1/V) ∂E/∂ε by ASE's central differences in the strain, step 1e-6, to
+    1e-7·max|σ| (max|σ| = 0.015–0.036 here: 1.5e-9–3.6e-9)."""
     at = _sheet(kind)
     s = at.get_stress(voigt=False)
-    v0, cell0 = at.get_volume(), at.cell.array.copy()
-    h = 1e-6
-    num = np.empty((3, 3))
-    for a in range(3):
-        for b in range(3):
-            eps = np.zeros((3, 3))
-            eps[a, b] = eps[b, a] = h / 2 if a != b else h
-            e = []
-            for sign in (1, -1):
-                t = at.copy()
-                t.calc = at.calc
-                t.set_cell(cell0 @ (np.eye(3) + sign * eps), scale_atoms=True)
-                e.append(t.get_potential_energy())
-            num[a, b] = (e[0] - e[1]) / (2 * h) / v0
     assert np.abs(s).max() > 1e-4
+    num = calculate_numerical_stress(at, eps=1e-6, voigt=False)
     np.testing.assert_allclose(s, num, atol=1e-7 * np.abs(s).max() + 1e-12)
 
 
@@ -164,7 +151,6 @@ def test_continuum_limit_matches_eq_continuum_energy():
     NOTES.md: the printed sign of 2ε_xy ε_xz in the 8√2 bracket is a typo; with
     ε = ½(FᵀF − 1) the lattice matches the corrected formula at any strain.
     """
-    continuum = pytest.importorskip("aseleaf.continuum")
     rng = np.random.default_rng(11)
     for _ in range(5):
         F = np.eye(3) + 0.02 * rng.standard_normal((3, 3))

@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
+import trimesh
 
 import aseleaf
 from aseleaf import mesh
 from aseleaf.errors import InputError
-
-trimesh = pytest.importorskip("trimesh")
 
 NX, NY = 9, 6
 

@@ -221,26 +221,46 @@ def test_fuzzed_configs_end_in_a_clean_error_or_a_run(tmp_path, capsys, text):
     cfg = tmp_path / "fuzz.toml"
     cfg.write_text(text)
     out = tmp_path / f"out{abs(hash(text))}"
-    if "steps = 3" not in text:
-        text += "\n"
     code = main(["relax", str(cfg), "--out", str(out), "--quiet", "--overwrite"])
     err = capsys.readouterr().err
     assert code in (0, 2), (code, err)
     if code == 2:
         assert err.startswith("aseleaf: error:") and "Traceback" not in err
+    else:  # a run: it wrote its summary and kept to the step budget of its [relax] table
+        summary = json.loads((out / "summary.json").read_text())
+        assert np.isfinite(summary["energy"])
+        assert summary["steps"] <= 3 or "steps = 3" not in text
 
 
 @settings(max_examples=200, deadline=None)
 @given(text=_expr)
 def test_fuzzed_expressions_parse_or_fail_cleanly(text):
-    from aseleaf.metric import MetricError, parse
+    """Any text is refused with a MetricError or gives a metric that evaluates on arrays:
+    g_xx = (√g_xx)² where √g_xx is finite and > 0, NaN elsewhere, g_xy = 0, g_yy = 1;
+    check() refuses exactly the metrics with a bad point, and todict() rebuilds it."""
+    from aseleaf.metric import MetricError, from_dict, parse
 
     try:
         m = parse(text)
-    except MetricError:
+    except MetricError as exc:
+        assert str(exc)
         return
+    x, y = np.linspace(0, 3, 4), np.linspace(-1, 1, 4)
     with np.errstate(all="ignore"):
-        m.tensor(np.linspace(0, 3, 4), np.linspace(-1, 1, 4))
+        s = np.broadcast_to(m.sqrt_gxx(x, y), x.shape)
+        gxx, gxy, gyy = m.tensor(x, y)
+        good = np.isfinite(s) & (s > 0)
+        assert gxx.shape == gxy.shape == gyy.shape == x.shape
+        np.testing.assert_array_equal(np.isnan(gxx), ~good)
+        np.testing.assert_array_equal(gxx[good], s[good] ** 2)
+    assert np.all(gxy == 0) and np.all(gyy == 1)
+    if good.all():
+        m.check(x, y)
+    else:
+        with pytest.raises(MetricError, match="must be finite and positive"):
+            m.check(x, y)
+    with np.errstate(all="ignore"):
+        np.testing.assert_array_equal(from_dict(m.todict()).tensor(x, y)[0], gxx)
 
 
 def test_no_stray_files_after_a_finished_run(tmp_path):

@@ -117,13 +117,15 @@ def test_truncated_and_foreign_trajectories(tmp_path, capsys):
 
     cfg = _write(tmp_path, SMALL)
     out = tmp_path / "out"
-    main(["relax", str(cfg), "--out", str(out), "--quiet"])
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
     data = (out / "leaf.traj").read_bytes()
     cut = tmp_path / "cut.traj"
     cut.write_bytes(data[: len(data) // 3])
     # ulm keeps whole frames: a file cut mid-frame reads or fails cleanly, never crashes
-    assert main(["info", str(cut)]) in (0, 2)
-    capsys.readouterr()
+    code = main(["info", str(cut)])
+    captured = capsys.readouterr()
+    assert code in (0, 2) and "Traceback" not in captured.err
+    assert ("energy" in captured.out) if code == 0 else captured.err.startswith("aseleaf: error:")
     cut.write_bytes(data[:40])
     assert main(["info", str(cut)]) == 2
     assert "aseleaf: error:" in capsys.readouterr().err

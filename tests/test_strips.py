@@ -33,7 +33,16 @@ def test_euler_lagrange_shape_on_the_lattice_is_periodic():
     l0 = sol.frame(np.array([0.0]), strips.PAPER.R)[0][0]
     l1 = sol.frame(np.array([strips.PAPER.L / strips.PAPER.R]), strips.PAPER.R)[0][0]
     assert l1 - l0 == pytest.approx([150.0, 0.0, 0.0], abs=1e-6)
-    assert np.isfinite(pos).all() and np.ptp(X[:, 0]) < 200
+    assert np.isfinite(pos).all()
+    # u = l + r̂2 y + r̂3 z with an orthonormal frame: each atom sits √(y² + z²) off the line
+    l_i3 = sol.frame(X[:, 0] / strips.PAPER.R, strips.PAPER.R)[0]
+    np.testing.assert_allclose(np.linalg.norm(pos - l_i3, axis=1), np.hypot(X[:, 1], X[:, 2]),
+                               atol=1e-9)
+    # the lattice shape itself: the same atoms one material length on sit one λ further
+    on = at.copy()
+    on.set_array("material", X + [strips.PAPER.L, 0.0, 0.0])
+    np.testing.assert_allclose(strips.el_positions(on, sol) - pos,
+                               np.tile([150.0, 0.0, 0.0], (len(at), 1)), atol=1e-6)
 
 
 def test_centre_curve_of_the_analytic_start_follows_l_theta():

@@ -108,6 +108,9 @@ def test_colours_follow_energy_and_range():
     assert vc.shape == (len(m.vertices), 4)
     value_v = m.vertex_attributes["value"]
     np.testing.assert_allclose(value_v, mesh.vertex_values(at, e_i))
+    # a vertex gets the value of the atoms it is made of: their mean height is its height
+    np.testing.assert_allclose(mesh.vertex_values(at, at.positions[:, 2]), m.vertices[:, 2],
+                               atol=1e-12)
     assert m.metadata["vmin"] == pytest.approx(value_v.min())
     lo, hi = np.percentile(value_v, [30, 70])
     clipped = mesh.surface(at, vmin=lo, vmax=hi, cmap="magma").visual.vertex_colors

@@ -1,28 +1,11 @@
-"""aseleaf.plots and the figures Membrane_setup and edge: images are written and non-empty."""
+"""aseleaf.plots, and the Membrane_setup run behind its figure: images written and non-empty."""
 
 import numpy as np
 import pytest
 
 import aseleaf
-from aseleaf import paper, plots
+from aseleaf import plots
 from aseleaf.errors import InputError
-
-pytest.importorskip("matplotlib")
-
-
-def _png_pixels(path):
-    import matplotlib.image
-
-    return matplotlib.image.imread(path)
-
-
-def _is_picture(path, min_colours=20):
-    """A real PNG with more than a blank canvas in it."""
-    assert path.is_file() and path.stat().st_size > 5_000
-    img = _png_pixels(path)
-    assert img.ndim == 3 and min(img.shape[:2]) > 100
-    colours = np.unique(np.round(img[..., :3] * 255).reshape(-1, 3), axis=0)
-    return len(colours) >= min_colours
 
 
 @pytest.fixture(scope="module")
@@ -33,24 +16,24 @@ def rippled():
     return at
 
 
-def test_render_sheet_png_and_pdf(tmp_path, rippled):
+def test_render_sheet_png_and_pdf(tmp_path, rippled, is_picture):
     assert np.ptp(rippled.positions[:, 2]) > 0.5  # something to see
     png = plots.render_sheet(rippled, tmp_path / "sheet.png", color_by="height")
-    assert _is_picture(png)
+    assert is_picture(png)
     pdf = plots.render_sheet(rippled, tmp_path / "sheet.pdf", color_by="energy", elev=20,
                              azim=-100, vmin=0.0, vmax=0.01)
     assert pdf.read_bytes()[:5] == b"%PDF-"
 
 
-def test_render_sheet_shading_shows_the_ripples(tmp_path, rippled):
+def test_render_sheet_shading_shows_the_ripples(tmp_path, rippled, is_picture):
     """Colour by a constant: only the lighting varies, and it must vary (ripples visible)."""
     flat = aseleaf.strip(40, 8, "1", period=40.0, origin="edge", noise=0.0)
     const = np.ones(len(rippled))
     lit = plots.render_sheet(rippled, tmp_path / "lit.png", color_by=const, colorbar=False)
     plain = plots.render_sheet(flat, tmp_path / "plain.png", color_by=np.ones(len(flat)),
                                colorbar=False)
-    assert _is_picture(lit, min_colours=30)
-    assert not _is_picture(plain, min_colours=30)
+    assert is_picture(lit, min_colours=30)
+    assert not is_picture(plain, min_colours=30)
 
 
 def test_render_into_axes_and_bad_targets(tmp_path, rippled):
@@ -64,7 +47,7 @@ def test_render_into_axes_and_bad_targets(tmp_path, rippled):
 
 
 @pytest.mark.parametrize("horizontal", ["x", "y"])
-def test_material_plane(tmp_path, rippled, horizontal):
+def test_material_plane(tmp_path, rippled, horizontal, is_picture):
     fig = plots.new_figure()
     ax = fig.add_subplot()
     art = plots.material_plane(rippled, ax, color_by="energy", horizontal=horizontal)
@@ -72,12 +55,12 @@ def test_material_plane(tmp_path, rippled, horizontal):
         rippled, rippled.get_potential_energies()).min())
     width = 40.5 if horizontal == "x" else 7 * np.sqrt(3) / 2  # unrolled: 41 columns, offset rows
     assert ax.dataLim.width == pytest.approx(width, rel=1e-9)
-    assert _is_picture(plots.save(fig, tmp_path / "plane.png"))
+    assert is_picture(plots.save(fig, tmp_path / "plane.png"))
     with pytest.raises(InputError, match="horizontal"):
         plots.material_plane(rippled, ax, horizontal="z")
 
 
-def test_convergence_plot_of_a_relaxation(tmp_path):
+def test_convergence_plot_of_a_relaxation(tmp_path, is_picture):
     at = aseleaf.strip(16, 4, "1 - y/20", period=15.0, noise=0.02)
     traj = tmp_path / "leaf.traj"
     r = aseleaf.relax(at, fmax=1e-4, steps=80, trajectory=traj, traj_interval=5, progress=False)
@@ -89,7 +72,7 @@ def test_convergence_plot_of_a_relaxation(tmp_path):
     assert data["fmax"][-1] == pytest.approx(r.fmax, rel=1e-12)
     assert data["energy"][-1] < data["energy"][0]
     out = plots.convergence(traj, tmp_path / "convergence.png")
-    assert _is_picture(out)
+    assert is_picture(out)
     assert plots.convergence(traj, tmp_path / "convergence.pdf").stat().st_size > 1000
 
 
@@ -103,39 +86,6 @@ def test_convergence_needs_energies(tmp_path):
         plots.convergence(tmp_path / "bare.traj", tmp_path / "c.png")
     with pytest.raises(InputError, match="no such trajectory"):
         plots.convergence(tmp_path / "missing.traj", tmp_path / "c.png")
-
-
-def test_paper_edge_quick(tmp_path):
-    summary = paper.make("edge", tmp_path, quick=True)
-    assert _is_picture(tmp_path / "edge.png")
-    assert (tmp_path / "edge.pdf").stat().st_size > 1000
-    assert {str(tmp_path / "edge.png"), str(tmp_path / "edge.pdf")} <= set(summary["files"])
-    rows = summary["curves"]
-    assert [r["sqrt_g0"] for r in rows] == pytest.approx([1.2, 4 / 3, 2, 3, 4, 5.6])
-    # fixed λ: every curve spans three wavelengths; the waves grow taller with √g0
-    assert all(r["lx_end"] == pytest.approx(3.0) for r in rows)
-    assert np.all(np.diff([r["ly_max"] - r["ly_min"] for r in rows]) > 0)
-    assert summary["self_contact_sqrt_g0"] == pytest.approx(5.6033, abs=1e-3)
-
-
-def test_paper_membrane_setup_quick(tmp_path):
-    summary = paper.make("Membrane_setup", tmp_path, quick=True)
-    for name in ("Membrane_setup.png", "Membrane_setup.pdf"):
-        assert (tmp_path / name).stat().st_size > 5_000
-    assert _is_picture(tmp_path / "Membrane_setup.png")
-    assert set(map(str, summary["files"])) >= {str(tmp_path / "Membrane_setup.png")}
-    assert summary["steps"] > 0 and np.isfinite(summary["energy"])
-    assert summary["edge_to_bulk"] == pytest.approx(summary["sqrt_gxx_edge"]
-                                                    / summary["sqrt_gxx_far"])
-    # two generations: the slow term's wave spans the sheet, the fast term's hugs the edge
-    m_fast, m_slow = summary["wave_numbers"]
-    at = aseleaf.load(tmp_path / "Membrane_setup.traj")
-    nx, ny = summary["nx"], summary["ny"]
-    z_ji = at.positions[:, 2].reshape(2, ny, nx).mean(axis=0)
-    amp_jm = np.abs(np.fft.rfft(z_ji - z_ji.mean(axis=1, keepdims=True), axis=1)) * 2 / nx
-    edge, mid = amp_jm[0], amp_jm[ny // 2]
-    assert edge[m_fast] > 1.0 and edge[m_fast] > 5 * mid[m_fast]
-    assert mid[m_slow] > 1.0 and mid[m_slow] > 0.5 * edge[m_slow]
 
 
 @pytest.mark.parametrize("start, stages", [("ramp", [1, 1, 2, 2, 2, 2]), ("waves", [2] * 4)])
@@ -237,7 +187,7 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
     assert state["done"] and state["steps"] == 60
 
 
-def test_membrane_generations_example_compares_starts(tmp_path):
+def test_membrane_generations_example_compares_starts(tmp_path, is_picture):
     """examples/membrane_generations.py --quick: one row per start, energies, the plot."""
     import csv
     import importlib.util
@@ -252,6 +202,6 @@ def test_membrane_generations_example_compares_starts(tmp_path):
     assert [r["name"] for r in rows] == ["waves_3_1", "waves_1_1", "ramp"]
     assert all(np.isfinite(float(r["energy"])) and float(r["energy"]) > 0 for r in rows)
     assert rows[-1]["m_fast"] == "" and rows[0]["m_fast"] == "3"
-    assert _is_picture(tmp_path / "generations.png")
+    assert is_picture(tmp_path / "generations.png")
     with pytest.raises(SystemExit):
         example.main(["--out", str(tmp_path), "--waves", "9"])

@@ -1,8 +1,7 @@
-"""The L/λ = 4/3 strip three ways (Fig. `strip_comparison`) and the shoot/paper commands."""
+"""The L/λ = 4/3 strip of Fig. `strip_comparison` (figures: test_figures.py), shoot/paper CLI."""
 
 import json
 import math
-import os
 
 import numpy as np
 import pytest
@@ -56,13 +55,6 @@ def test_centre_curve_of_the_analytic_start_follows_l_theta():
         strips.PAPER.w**2 / strips.PAPER.R)
 
 
-def test_paper_strip_comparison_quick(tmp_path):
-    s = paper.make("strip_comparison", tmp_path, quick=True)
-    assert all(os.path.getsize(f) > 1000 for f in s["files"])
-    assert s["analytic_dominant"] > s["euler_lagrange_dominant"]
-    assert s["direct"]["energy"] < s["lattice_energy_of_analytic_shape"]
-
-
 def test_cli_shoot_json(capsys):
     assert main(["shoot", "--sqrt-g0", "4/3", "--theta-f", "pi", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -86,24 +78,3 @@ def test_cli_paper_list_and_unknown(capsys, tmp_path):
     assert all(name in listed for name in paper.FIGURES)
     assert main(["paper", "Fig9", "--out", str(tmp_path)]) == 2
     assert "unknown figure 'Fig9'" in capsys.readouterr().err
-
-
-def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
-    """NOTES.md: 1.2075 is E·200/L on the 2:3 branch, not a total energy."""
-    s = paper.make("strip_comparison2", tmp_path, quick=True)
-    assert s["theta_f_of_paper_value_over_pi"] == pytest.approx(1.1305, abs=1e-3)
-    sol = s["solution_at_paper_value"]
-    assert sol["energy_200_over_L"] == pytest.approx(1.2075, abs=1e-9)
-    assert sol["sqrt_g0"] == pytest.approx(4 / 3, abs=1e-8)
-    e = [b["E_200_over_L"] for b in s["branch"]]
-    assert all(b < a for a, b in zip(e, e[1:], strict=False))  # falls along the branch
-    assert all(os.path.getsize(f) > 1000 for f in s["files"])
-
-
-def test_composite_strip_quick_long_wave_is_lower(tmp_path):
-    """3λ, 3L (Fig. `composite_strip`): one long Eq. VAR4 wave beats three short waves."""
-    s = paper.make("composite_strip", tmp_path, quick=True)
-    long, short = s["runs"]["one long Euler-Lagrange wave"], s["runs"]["three short waves"]
-    assert long["energy"] < 0.7 * short["energy"]
-    assert s["euler_lagrange_long_wave"]["theta_f_over_pi"] == pytest.approx(3.0)
-    assert s["lowest"] == "one long Euler-Lagrange wave"

@@ -145,6 +145,7 @@ def test_cli_subprocess_prints_no_traceback(tmp_path):
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("aseleaf: error:")
 
 
+@pytest.mark.slow
 def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch):
     """`aseleaf paper Membrane_setup` twice: the second run resumes from the saved state."""
     from aseleaf.figures import membrane_setup as ms

@@ -140,6 +140,7 @@ def branch(exact):
     return sols, seen
 
 
+@pytest.mark.slow
 def test_energy_per_length_falls_along_branch(branch):
     sols = branch[0]
     assert len(sols) >= 4 and sols[-1].theta_f >= 2 * math.pi
@@ -155,6 +156,7 @@ def test_theta_f_of_the_1_2075_figure(exact):
     assert abs(sol.energy() - 1.2075) > 0.1  # the total energy is not the figure's number
 
 
+@pytest.mark.slow
 def test_arclength_continuation_reports_each_solution(branch):
     sols, seen = branch
     assert seen == sols
@@ -174,6 +176,7 @@ def test_errors_name_the_bad_value():
         sol.state([sol.theta_f + 1.0])
 
 
+@pytest.mark.slow
 def test_insert_continuation_takes_long_steps(branch):
     last = branch[0][-1]
     gen = el.iter_continuation(4 / 3, last.theta_f + 1.5, start=last, method="insert", ds=1.0)

@@ -17,6 +17,7 @@ def test_every_figure_is_registered_with_a_make_function():
         assert callable(importlib.import_module(f"aseleaf.figures.{module}").make), name
 
 
+@pytest.mark.slow
 def test_trumpet_quick(tmp_path):
     """Fig. `trumpet` quick: (a) at the bound stays axisymmetric, (b) above it ripples."""
     s = paper.make("trumpet", tmp_path, quick=True)
@@ -48,6 +49,7 @@ def test_paper_edge_quick(tmp_path, is_picture):
     assert summary["self_contact_sqrt_g0"] == pytest.approx(5.6033, abs=1e-3)
 
 
+@pytest.mark.slow
 def test_paper_membrane_setup_quick(tmp_path, is_picture):
     summary = paper.make("Membrane_setup", tmp_path, quick=True)
     for name in ("Membrane_setup.png", "Membrane_setup.pdf"):
@@ -75,6 +77,7 @@ def test_paper_strip_comparison_quick(tmp_path):
     assert s["direct"]["energy"] < s["lattice_energy_of_analytic_shape"]
 
 
+@pytest.mark.slow
 def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
     """NOTES.md: 1.2075 is E·200/L on the 2:3 branch, not a total energy."""
     s = paper.make("strip_comparison2", tmp_path, quick=True)
@@ -87,6 +90,7 @@ def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
     assert all(os.path.getsize(f) > 1000 for f in s["files"])
 
 
+@pytest.mark.slow
 def test_composite_strip_quick_long_wave_is_lower(tmp_path):
     """3λ, 3L (Fig. `composite_strip`): one long Eq. VAR4 wave beats three short waves."""
     s = paper.make("composite_strip", tmp_path, quick=True)

@@ -146,6 +146,7 @@ def above_the_bound():
     return at
 
 
+@pytest.mark.slow
 def test_at_the_bound_the_cylinder_stays_axisymmetric_with_a_planar_rim(at_the_bound):
     d = F.diagnose(at_the_bound)
     assert d["bound"] == pytest.approx(1.0, 1e-5)
@@ -157,6 +158,7 @@ def test_at_the_bound_the_cylinder_stays_axisymmetric_with_a_planar_rim(at_the_b
     assert d["rim_planarity"]["splay"] > 0.5  # the rim has flared out
 
 
+@pytest.mark.slow
 def test_above_the_bound_the_rim_ripples(above_the_bound):
     d = F.diagnose(above_the_bound)
     assert d["bound"] == pytest.approx(4.775, abs=1e-3)
@@ -165,6 +167,7 @@ def test_above_the_bound_the_rim_ripples(above_the_bound):
     assert not d["rim_planarity"]["planar"]
 
 
+@pytest.mark.slow
 def test_gauss_bonnet_on_relaxed_meshes(at_the_bound, above_the_bound):
     """The annulus identity holds to 1e-9; the buckled sheet realises its metric's ∫K dA to 20%."""
     for at in (at_the_bound, above_the_bound):
@@ -229,6 +232,7 @@ def test_taper_start_is_the_axisymmetric_embedding_below_the_bound(k_R):
     assert at.calc.max_stretch() < 1 + 0.5 * LAYER_GAP / p["r"].min() + 1e-3
 
 
+@pytest.mark.slow
 def test_taper_start_far_above_the_bound_is_compressed_not_stretched():
     """R∞k = 23.9 (Fig. trumpet b): r(y) ≤ R∞√g_xx(y), |dr/dy| ≤ 1; a long sheet can start."""
     from aseleaf.lattice import taper_profile

@@ -187,6 +187,7 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
     assert state["done"] and state["steps"] == 60
 
 
+@pytest.mark.slow
 def test_membrane_generations_example_compares_starts(tmp_path, is_picture):
     """examples/membrane_generations.py --quick: one row per start, energies, the plot."""
     import csv

@@ -10,7 +10,9 @@ from aseleaf import metric as M
 from aseleaf.errors import InputError
 
 
-@pytest.mark.parametrize("optimizer", ["FIRE", "FIRE2", "LBFGS", "BFGS"])
+@pytest.mark.parametrize("optimizer", [pytest.param("FIRE", marks=pytest.mark.slow),
+                                       pytest.param("FIRE2", marks=pytest.mark.slow),
+                                       "LBFGS", "BFGS"])
 def test_uniform_metric_with_free_period_relaxes_to_c_times_L(optimizer):
     """g = c²·I: the flat sheet scaled by c is a zero-energy state, period c·L."""
     c, nx = 1.08, 10

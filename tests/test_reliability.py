@@ -22,8 +22,9 @@ def _strip():
     return aseleaf.strip(24, 6, "1 - y/25", period=20.0, noise=0.02, seed=1)
 
 
-@pytest.mark.parametrize("optimizer, free_period", [("FIRE", False), ("LBFGS", False),
-                                                    ("FIRE2", False), ("FIRE", True)])
+@pytest.mark.parametrize("optimizer, free_period", [
+    ("FIRE", False), ("LBFGS", False), ("FIRE2", False),
+    pytest.param("FIRE", True, marks=pytest.mark.slow)])
 def test_resumed_run_follows_the_uninterrupted_one(tmp_path, optimizer, free_period):
     kw = dict(fmax=1e-9, optimizer=optimizer, free_period=free_period, progress=False,
               traj_interval=10,
@@ -132,6 +133,7 @@ def reference(tmp_path_factory):
     return cfg, json.loads((d / "out" / "summary.json").read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_killed_cli_run_resumes_to_the_same_result(tmp_path, reference, sig):
     cfg, ref = reference

@@ -36,6 +36,7 @@ def test_example_script_runs(tmp_path, capsys):
     assert all(os.path.getsize(f) > 1000 for f in summary["files"])
 
 
+@pytest.mark.slow
 def test_paper_edge_quick(tmp_path, is_picture):
     summary = paper.make("edge", tmp_path, quick=True)
     assert is_picture(tmp_path / "edge.png")
@@ -70,6 +71,7 @@ def test_paper_membrane_setup_quick(tmp_path, is_picture):
     assert mid[m_slow] > 1.0 and mid[m_slow] > 0.5 * edge[m_slow]
 
 
+@pytest.mark.slow
 def test_paper_strip_comparison_quick(tmp_path):
     s = paper.make("strip_comparison", tmp_path, quick=True)
     assert all(os.path.getsize(f) > 1000 for f in s["files"])

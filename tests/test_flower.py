@@ -265,6 +265,7 @@ def test_taper_start_rejects_strips_and_unknown_starts():
         taper_positions(at.calc.lattice)
 
 
+@pytest.mark.slow
 def test_buckle_history_follows_the_relaxation():
     """Frames every 100 steps across both stages; the last row is the end state."""
     at = aseleaf.cylinder(48, 8, M.Inverse(0.4), noise=1e-2, start="taper")

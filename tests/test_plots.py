@@ -88,7 +88,8 @@ def test_convergence_needs_energies(tmp_path):
         plots.convergence(tmp_path / "missing.traj", tmp_path / "c.png")
 
 
-@pytest.mark.parametrize("start, stages", [("ramp", [1, 1, 2, 2, 2, 2]), ("waves", [2] * 4)])
+@pytest.mark.parametrize("start, stages", [
+    ("ramp", [1, 1, 2, 2, 2, 2]), pytest.param("waves", [2] * 4, marks=pytest.mark.slow)])
 def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages):
     """A run killed between chunks continues from its trajectory to the same end state."""
     from aseleaf.figures import membrane_setup as ms

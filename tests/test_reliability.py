@@ -23,8 +23,11 @@ def _strip():
 
 
 @pytest.mark.parametrize("optimizer, free_period", [
-    ("FIRE", False), ("LBFGS", False), ("FIRE2", False),
-    pytest.param("FIRE", True, marks=pytest.mark.slow)])
+    ("FIRE", False),
+    pytest.param("LBFGS", False, marks=pytest.mark.slow),
+    pytest.param("FIRE2", False, marks=pytest.mark.slow),
+    pytest.param("FIRE", True, marks=pytest.mark.slow),
+])
 def test_resumed_run_follows_the_uninterrupted_one(tmp_path, optimizer, free_period):
     kw = dict(fmax=1e-9, optimizer=optimizer, free_period=free_period, progress=False,
               traj_interval=10,

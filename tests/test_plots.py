@@ -25,6 +25,7 @@ def test_render_sheet_png_and_pdf(tmp_path, rippled, is_picture):
     assert pdf.read_bytes()[:5] == b"%PDF-"
 
 
+@pytest.mark.slow
 def test_render_sheet_shading_shows_the_ripples(tmp_path, rippled, is_picture):
     """Colour by a constant: only the lighting varies, and it must vary (ripples visible)."""
     flat = aseleaf.strip(40, 8, "1", period=40.0, origin="edge", noise=0.0)

@@ -18,3 +18,17 @@ def _is_picture(path, min_colours=20):
 def is_picture():
     """``is_picture(path, min_colours=20)``: see :func:`_is_picture`."""
     return _is_picture
+
+
+@pytest.fixture
+def tiny_membrane_setup():
+    """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,
+    24 × 8 atoms, two stages of 20 steps and 40 final steps in chunks of 10."""
+    from aseleaf.figures import membrane_setup as ms
+
+    def make(**changes):
+        kw = dict(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40, chunk=10,
+                  waves=(2, 1))
+        return ms.Setup(**{**kw, **changes})
+
+    return make

@@ -146,12 +146,12 @@ def test_cli_subprocess_prints_no_traceback(tmp_path):
 
 
 @pytest.mark.slow
-def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch):
+def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch,
+                                                          tiny_membrane_setup):
     """`aseleaf paper Membrane_setup` twice: the second run resumes from the saved state."""
     from aseleaf.figures import membrane_setup as ms
 
-    tiny = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                    chunk=20, waves=(2, 1))
+    tiny = tiny_membrane_setup(chunk=20)
     monkeypatch.setattr(ms, "QUICK", tiny)
     args = ["paper", "Membrane_setup", "--quick", "--out", str(tmp_path)]
     assert main(args) == 0

@@ -91,12 +91,12 @@ def test_convergence_needs_energies(tmp_path):
 
 @pytest.mark.parametrize("start, stages", [
     ("ramp", [1, 1, 2, 2, 2, 2]), pytest.param("waves", [2] * 4, marks=pytest.mark.slow)])
-def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages):
+def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages,
+                                                 tiny_membrane_setup):
     """A run killed between chunks continues from its trajectory to the same end state."""
     from aseleaf.figures import membrane_setup as ms
 
-    setup = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                     chunk=10, fmax=1e-9, start=start, waves=(2, 1))
+    setup = tiny_membrane_setup(fmax=1e-9, start=start)
     whole, state = ms.run(tmp_path / "whole", setup)
     # the ramp: stage 1, then the final stage 2; waves: the final stage only
     assert state["steps"] == 10 * len(stages) and state["done"]
@@ -164,14 +164,13 @@ def test_membrane_setup_schedule_ends_at_the_paper_metric():
     assert np.all(np.diff(ratios) > 0) and ratios[-1] == pytest.approx(full.ratio)
 
 
-def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
+def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tiny_membrane_setup):
     """A relax stopped by SIGINT/SIGTERM (result.interrupted) ends the run, state saved."""
     import dataclasses
 
     from aseleaf.figures import membrane_setup as ms
 
-    setup = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                     chunk=10, fmax=1e-9, start="ramp", waves=(2, 1))
+    setup = tiny_membrane_setup(fmax=1e-9, start="ramp")
     real_relax = aseleaf.relax
     calls = {"n": 0}
 

@@ -112,6 +112,7 @@ def test_stm_jacobian_matches_finite_differences():
     assert np.abs(J - Jn).max() < 1e-7
 
 
+@pytest.mark.slow
 def test_multiple_shooting_agrees_with_single(exact):
     multi = el.shoot(4 / 3, math.pi, segment_length=0.4)
     assert multi.segments == 4
@@ -150,6 +151,7 @@ def test_energy_per_length_falls_along_branch(branch):
     assert e[-1] < 0.8 * e[0]
 
 
+@pytest.mark.slow
 def test_theta_f_of_the_1_2075_figure(exact):
     sol = el.shoot(4 / 3, THETA_1_2075, guess=el.shoot(4 / 3, 1.1 * math.pi, guess=exact))
     assert abs(sol.energy() * 200 / sol.length() - 1.2075) < 1e-6

@@ -61,6 +61,7 @@ def test_material_plane(tmp_path, rippled, horizontal, is_picture):
         plots.material_plane(rippled, ax, horizontal="z")
 
 
+@pytest.mark.slow
 def test_convergence_plot_of_a_relaxation(tmp_path, is_picture):
     at = aseleaf.strip(16, 4, "1 - y/20", period=15.0, noise=0.02)
     traj = tmp_path / "leaf.traj"

@@ -10,9 +10,12 @@ from aseleaf import metric as M
 from aseleaf.errors import InputError
 
 
-@pytest.mark.parametrize("optimizer", [pytest.param("FIRE", marks=pytest.mark.slow),
-                                       pytest.param("FIRE2", marks=pytest.mark.slow),
-                                       "LBFGS", "BFGS"])
+@pytest.mark.parametrize("optimizer", [
+    pytest.param("FIRE", marks=pytest.mark.slow),
+    pytest.param("FIRE2", marks=pytest.mark.slow),
+    "LBFGS",
+    pytest.param("BFGS", marks=pytest.mark.slow),
+])
 def test_uniform_metric_with_free_period_relaxes_to_c_times_L(optimizer):
     """g = c²·I: the flat sheet scaled by c is a zero-energy state, period c·L."""
     c, nx = 1.08, 10
@@ -25,6 +28,7 @@ def test_uniform_metric_with_free_period_relaxes_to_c_times_L(optimizer):
     assert r.energy == pytest.approx(0.0, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_precon_lbfgs_relaxes_a_small_strip():
     at = aseleaf.strip(16, 4, "1 - y/30", period=15.0, noise=0.01)
     e0 = at.get_potential_energy()

@@ -118,13 +118,15 @@ def test_truncated_and_foreign_trajectories(tmp_path, capsys):
 
     cfg = _write(tmp_path, SMALL)
     out = tmp_path / "out"
-    main(["relax", str(cfg), "--out", str(out), "--quiet"])
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
     data = (out / "leaf.traj").read_bytes()
     cut = tmp_path / "cut.traj"
     cut.write_bytes(data[: len(data) // 3])
     # ulm keeps whole frames: a file cut mid-frame reads or fails cleanly, never crashes
-    assert main(["info", str(cut)]) in (0, 2)
-    capsys.readouterr()
+    code = main(["info", str(cut)])
+    captured = capsys.readouterr()
+    assert code in (0, 2) and "Traceback" not in captured.err
+    assert ("energy" in captured.out) if code == 0 else captured.err.startswith("aseleaf: error:")
     cut.write_bytes(data[:40])
     assert main(["info", str(cut)]) == 2
     assert "aseleaf: error:" in capsys.readouterr().err
@@ -144,13 +146,14 @@ def test_cli_subprocess_prints_no_traceback(tmp_path):
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("aseleaf: error:")
 
 
-def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch):
+@pytest.mark.slow
+def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch,
+                                                          tiny_membrane_setup):
     """`aseleaf paper Membrane_setup` twice: the second run resumes from the saved state."""
     from aseleaf import checkpoint
     from aseleaf.figures import membrane_setup as ms
 
-    tiny = ms.Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                    traj_interval=20, waves=(2, 1))
+    tiny = tiny_membrane_setup(traj_interval=20)
     monkeypatch.setattr(ms, "QUICK", tiny)
     args = ["paper", "Membrane_setup", "--quick", "--out", str(tmp_path)]
     assert main(args) == 0

@@ -126,6 +126,7 @@ def test_stm_jacobian_matches_finite_differences():
     assert np.abs(J - Jn).max() < 1e-7
 
 
+@pytest.mark.slow
 def test_multiple_shooting_agrees_with_single(exact):
     multi = el.shoot(4 / 3, math.pi, segment_length=0.4)
     assert multi.segments == 4
@@ -154,6 +155,7 @@ def branch(exact):
     return sols, seen
 
 
+@pytest.mark.slow
 def test_energy_per_length_falls_along_branch(branch):
     sols = branch[0]
     assert len(sols) >= 4 and sols[-1].theta_f >= 2 * math.pi
@@ -163,12 +165,14 @@ def test_energy_per_length_falls_along_branch(branch):
     assert e[-1] < 0.8 * e[0]
 
 
+@pytest.mark.slow
 def test_theta_f_of_the_1_2075_figure(exact):
     sol = el.shoot(4 / 3, THETA_1_2075, guess=el.shoot(4 / 3, 1.1 * math.pi, guess=exact))
     assert abs(sol.energy() * 200 / sol.length() - 1.2075) < 1e-6
     assert abs(sol.energy() - 1.2075) > 0.1  # the total energy is not the figure's number
 
 
+@pytest.mark.slow
 def test_arclength_continuation_reports_each_solution(branch):
     sols, seen = branch
     assert seen == sols
@@ -197,6 +201,7 @@ def test_errors_name_the_bad_value():
     assert issubclass(InputError, ValueError)
 
 
+@pytest.mark.slow
 def test_insert_continuation_takes_long_steps(branch):
     last = branch[0][-1]
     gen = el.iter_continuation(4 / 3, last.theta_f + 1.5, start=last, method="insert", ds=1.0)

@@ -22,8 +22,12 @@ def _strip():
     return aseleaf.strip(24, 6, "1 - y/25", period=20.0, noise=0.02, seed=1)
 
 
-@pytest.mark.parametrize("optimizer, free_period", [("FIRE", False), ("LBFGS", False),
-                                                    ("FIRE2", False), ("FIRE", True)])
+@pytest.mark.parametrize("optimizer, free_period", [
+    ("FIRE", False),
+    pytest.param("LBFGS", False, marks=pytest.mark.slow),
+    pytest.param("FIRE2", False, marks=pytest.mark.slow),
+    pytest.param("FIRE", True, marks=pytest.mark.slow),
+])
 def test_resumed_run_follows_the_uninterrupted_one(tmp_path, optimizer, free_period):
     kw = dict(fmax=1e-9, optimizer=optimizer, free_period=free_period, progress=False,
               traj_interval=10,
@@ -132,6 +136,7 @@ def reference(tmp_path_factory):
     return cfg, json.loads((d / "out" / "summary.json").read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_killed_cli_run_resumes_to_the_same_result(tmp_path, reference, sig):
     cfg, ref = reference
@@ -232,26 +237,46 @@ def test_fuzzed_configs_end_in_a_clean_error_or_a_run(tmp_path, capsys, text):
     cfg = tmp_path / "fuzz.toml"
     cfg.write_text(text)
     out = tmp_path / f"out{abs(hash(text))}"
-    if "steps = 3" not in text:
-        text += "\n"
     code = main(["relax", str(cfg), "--out", str(out), "--quiet", "--overwrite"])
     err = capsys.readouterr().err
     assert code in (0, 2), (code, err)
     if code == 2:
         assert err.startswith("aseleaf: error:") and "Traceback" not in err
+    else:  # a run: it wrote its summary and kept to the step budget of its [relax] table
+        summary = json.loads((out / "summary.json").read_text())
+        assert np.isfinite(summary["energy"])
+        assert summary["steps"] <= 3 or "steps = 3" not in text
 
 
 @settings(max_examples=200, deadline=None)
 @given(text=_expr)
 def test_fuzzed_expressions_parse_or_fail_cleanly(text):
-    from aseleaf.metric import MetricError, parse
+    """Any text is refused with a MetricError or gives a metric that evaluates on arrays:
+    g_xx = (√g_xx)² where √g_xx is finite and > 0, NaN elsewhere, g_xy = 0, g_yy = 1;
+    check() refuses exactly the metrics with a bad point, and todict() rebuilds it."""
+    from aseleaf.metric import MetricError, from_dict, parse
 
     try:
         m = parse(text)
-    except MetricError:
+    except MetricError as exc:
+        assert str(exc)
         return
+    x, y = np.linspace(0, 3, 4), np.linspace(-1, 1, 4)
     with np.errstate(all="ignore"):
-        m.tensor(np.linspace(0, 3, 4), np.linspace(-1, 1, 4))
+        s = np.broadcast_to(m.sqrt_gxx(x, y), x.shape)
+        gxx, gxy, gyy = m.tensor(x, y)
+        good = np.isfinite(s) & (s > 0)
+        assert gxx.shape == gxy.shape == gyy.shape == x.shape
+        np.testing.assert_array_equal(np.isnan(gxx), ~good)
+        np.testing.assert_array_equal(gxx[good], s[good] ** 2)
+    assert np.all(gxy == 0) and np.all(gyy == 1)
+    if good.all():
+        m.check(x, y)
+    else:
+        with pytest.raises(MetricError, match="must be finite and positive"):
+            m.check(x, y)
+    with np.errstate(all="ignore"):
+        np.testing.assert_array_equal(from_dict(m.todict()).tensor(x, y)[0], gxx)
 
 
 def test_no_stray_files_after_a_finished_run(tmp_path):

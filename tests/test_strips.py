@@ -1,8 +1,7 @@
-"""The L/λ = 4/3 strip three ways (Fig. `strip_comparison`) and the shoot/paper commands."""
+"""The L/λ = 4/3 strip of Fig. `strip_comparison` (figures: test_figures.py), shoot/paper CLI."""
 
 import json
 import math
-import os
 
 import numpy as np
 import pytest
@@ -33,7 +32,16 @@ def test_euler_lagrange_shape_on_the_lattice_is_periodic():
     l0 = sol.frame(np.array([0.0]), strips.PAPER.R)[0][0]
     l1 = sol.frame(np.array([strips.PAPER.L / strips.PAPER.R]), strips.PAPER.R)[0][0]
     assert l1 - l0 == pytest.approx([150.0, 0.0, 0.0], abs=1e-6)
-    assert np.isfinite(pos).all() and np.ptp(X[:, 0]) < 200
+    assert np.isfinite(pos).all()
+    # u = l + r̂2 y + r̂3 z with an orthonormal frame: each atom sits √(y² + z²) off the line
+    l_i3 = sol.frame(X[:, 0] / strips.PAPER.R, strips.PAPER.R)[0]
+    np.testing.assert_allclose(np.linalg.norm(pos - l_i3, axis=1), np.hypot(X[:, 1], X[:, 2]),
+                               atol=1e-9)
+    # the lattice shape itself: the same atoms one material length on sit one λ further
+    on = at.copy()
+    on.set_array("material", X + [strips.PAPER.L, 0.0, 0.0])
+    np.testing.assert_allclose(strips.el_positions(on, sol) - pos,
+                               np.tile([150.0, 0.0, 0.0], (len(at), 1)), atol=1e-6)
 
 
 def test_centre_curve_of_the_analytic_start_follows_l_theta():
@@ -45,13 +53,6 @@ def test_centre_curve_of_the_analytic_start_follows_l_theta():
     # the cross-section mean sits within w²/R of the centre line
     assert np.abs(c[:, 1:] - c[:, 1:].mean(0) - (l_ref[:, 1:] - l_ref[:, 1:].mean(0))).max() < (
         strips.PAPER.w**2 / strips.PAPER.R)
-
-
-def test_paper_strip_comparison_quick(tmp_path):
-    s = paper.make("strip_comparison", tmp_path, quick=True)
-    assert all(os.path.getsize(f) > 1000 for f in s["files"])
-    assert s["analytic_dominant"] > s["euler_lagrange_dominant"]
-    assert s["direct"]["energy"] < s["lattice_energy_of_analytic_shape"]
 
 
 def test_cli_shoot_json(capsys):
@@ -77,27 +78,3 @@ def test_cli_paper_list_and_unknown(capsys, tmp_path):
     assert all(name in listed for name in paper.FIGURES)
     assert main(["paper", "Fig9", "--out", str(tmp_path)]) == 2
     assert "unknown figure 'Fig9'" in capsys.readouterr().err
-
-
-def test_paper_strip_comparison2_finds_the_1_2075_solution(tmp_path):
-    """1.2075 is E·200/L on the 2:3 branch, not a total energy.
-
-    docs/paper_notes.md, "1.2075 is an energy per length".
-    """
-    s = paper.make("strip_comparison2", tmp_path, quick=True)
-    assert s["theta_f_of_paper_value_over_pi"] == pytest.approx(1.1305, abs=1e-3)
-    sol = s["solution_at_paper_value"]
-    assert sol["energy_200_over_L"] == pytest.approx(1.2075, abs=1e-9)
-    assert sol["sqrt_g0"] == pytest.approx(4 / 3, abs=1e-8)
-    e = [b["E_200_over_L"] for b in s["branch"]]
-    assert all(b < a for a, b in zip(e, e[1:], strict=False))  # falls along the branch
-    assert all(os.path.getsize(f) > 1000 for f in s["files"])
-
-
-def test_composite_strip_quick_long_wave_is_lower(tmp_path):
-    """3λ, 3L (Fig. `composite_strip`): one long Eq. VAR4 wave beats three short waves."""
-    s = paper.make("composite_strip", tmp_path, quick=True)
-    long, short = s["runs"]["one long Euler-Lagrange wave"], s["runs"]["three short waves"]
-    assert long["energy"] < 0.7 * short["energy"]
-    assert s["euler_lagrange_long_wave"]["theta_f_over_pi"] == pytest.approx(3.0)
-    assert s["lowest"] == "one long Euler-Lagrange wave"

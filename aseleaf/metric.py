@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ast
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -97,7 +98,9 @@ def compile_expression(text: str) -> Scalar:
     if len(text) > _MAX_CHARS:
         raise MetricError(f"expression is {len(text)} characters long; at most {_MAX_CHARS}")
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        with warnings.catch_warnings():  # "1if y else 2": Python's SyntaxWarning is ours to say
+            warnings.simplefilter("ignore", SyntaxWarning)
+            tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         raise MetricError(f"cannot parse expression {text!r}: {exc.msg}") from None
     n_nodes = sum(1 for _ in ast.walk(tree))
@@ -151,7 +154,9 @@ def _compile_node(node: ast.AST, text: str) -> Scalar:
 
 def _variables(text: str) -> set[str]:
     """The variables (x, y) an expression that compiles uses."""
-    tree = ast.parse(text.strip(), mode="eval")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntaxWarning)
+        tree = ast.parse(text.strip(), mode="eval")
     return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and n.id in _VARIABLES}
 
 

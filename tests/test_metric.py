@@ -138,3 +138,12 @@ def test_from_dict_errors(spec, match):
 def test_caret_is_explained_as_not_a_power():
     with pytest.raises(M.MetricError, match=r"use \*\* for powers"):
         M.parse("1 - y^2/20")
+
+
+def test_a_bad_expression_gives_one_error_and_no_python_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(M.MetricError):
+            M.parse("1if y else 2")

@@ -8,9 +8,11 @@
     aseleaf export X.traj leaf.glb         mesh of a relaxed sheet (GLB, PLY, STL, OBJ)
     aseleaf plot X.traj [--out PNG]        energy and fmax against optimizer step
 
-Bad input ends in one line on stderr and exit code 2, never a traceback; a
-run that diverges exits 3; one stopped by Ctrl-C or SIGTERM exits 130 after
-writing its state.
+Exit codes: 0 done (a relaxation converged); 2 bad input, in one line on
+stderr, never a traceback; 3 a run that diverged; 4 a relaxation that used
+its step budget without converging (its results are written, and
+``--resume`` with more ``relax.steps`` continues it); 130 stopped by Ctrl-C
+or SIGTERM after writing its state.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from .errors import InputError
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
+EXIT_NOT_CONVERGED = 4
 EXIT_INTERRUPTED = 130
 
 
@@ -111,7 +114,10 @@ def cmd_relax(args) -> int:
     if not args.resume:
         for n in ("summary.json", "checkpoint.npz"):
             paths[n].unlink(missing_ok=True)
+    _announce(cfg, atoms, paths, args)
     summary, code = _run_relax(cfg, atoms, paths, args)
+    summary["status"] = {0: "converged", EXIT_NOT_CONVERGED: "not converged",
+                         EXIT_DIVERGED: "diverged", EXIT_INTERRUPTED: "interrupted"}[code]
     summary.update({"energy_unit": "K a^3", "config": cfg.todict(),
                     "n_atoms": len(atoms), "n_bonds": atoms.calc.lattice.n_bonds,
                     "period": float(atoms.cell[0, 0]) if atoms.pbc[0] else None})
@@ -122,12 +128,24 @@ def cmd_relax(args) -> int:
 
     summary["mesh"] = str(export(atoms, out / "leaf.glb"))
     write_json_atomic(paths["summary.json"], summary)
-    print(f"energy {summary['energy']:.6f} K a^3  fmax {summary.get('fmax', float('nan')):.2e}  "
-          f"steps {summary.get('steps', '?')}  converged {summary['converged']}"
-          + ("  interrupted" if summary.get("interrupted") else "")
+    print(f"{summary['status']}: energy {summary['energy']:.6f} K a^3  "
+          f"fmax {summary.get('fmax', float('nan')):.2e} (target {cfg.relax['fmax']:g})  "
+          f"steps {summary.get('steps', '?')} of {cfg.relax['steps']}"
           + (f"  wall {summary['wall_s']:.1f} s" if "wall_s" in summary else "")
           + f"  -> {paths['leaf.traj']}")
     return code
+
+
+def _announce(cfg, atoms, paths: dict[str, Path], args) -> None:
+    """One start-up line on stderr, terminal or not: what runs, how far, where it writes."""
+    s, r = cfg.sheet, cfg.relax
+    shape = f"{s['nx']}×{s['ny']}×{s['layers']} {s['geometry']}" + (
+        f", period {s['period']:g}" if s.get("period") is not None else "")
+    start = "resumed from its checkpoint" if args.resume else f"start {r['initial']}"
+    log = "no log" if args.quiet else f"log {paths['relax.log']}"
+    print(f"aseleaf relax: {len(atoms)} atoms ({shape}), {start}, {r['optimizer']} to fmax "
+          f"{r['fmax']:g} in at most {r['steps']} steps; {log}, trajectory {paths['leaf.traj']}",
+          file=sys.stderr, flush=True)
 
 
 def _relax_out(args) -> Path:
@@ -199,7 +217,9 @@ def _run_relax(cfg, atoms, paths: dict[str, Path], args) -> tuple[dict, int]:
         print(f"aseleaf: {exc}", file=sys.stderr)
         return {"energy": float(atoms.get_potential_energy()), "converged": False,
                 "diverged": str(exc), "steps": int(atoms.info.get("step", 0))}, EXIT_DIVERGED
-    return result.todict(), EXIT_INTERRUPTED if result.interrupted else 0
+    code = (EXIT_INTERRUPTED if result.interrupted else 0 if result.converged
+            else EXIT_NOT_CONVERGED)
+    return result.todict(), code
 
 
 def _without_steps(cfg: dict) -> dict:

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from aseleaf.cli import main
+from aseleaf.cli import EXIT_NOT_CONVERGED, main
 
 SMALL = """
 [sheet]
@@ -34,7 +34,7 @@ def _write(tmp_path, text, name="run.toml"):
 def test_relax_writes_traj_and_summary_and_info_reads_it(tmp_path, capsys):
     cfg = _write(tmp_path, SMALL)
     out = tmp_path / "out"
-    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == EXIT_NOT_CONVERGED
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
     assert summary["n_atoms"] == 16 * 4 * 2 and summary["period"] == 15.0
@@ -51,7 +51,7 @@ def test_relax_writes_traj_and_summary_and_info_reads_it(tmp_path, capsys):
 def test_relax_refuses_to_overwrite_an_earlier_run(tmp_path, capsys):
     cfg = _write(tmp_path, SMALL)
     out = tmp_path / "out"
-    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == EXIT_NOT_CONVERGED
     before = (out / "summary.json").read_bytes()
     assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 2
     assert "already holds leaf.traj, summary.json" in capsys.readouterr().err
@@ -118,7 +118,7 @@ def test_truncated_and_foreign_trajectories(tmp_path, capsys):
 
     cfg = _write(tmp_path, SMALL)
     out = tmp_path / "out"
-    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == EXIT_NOT_CONVERGED
     data = (out / "leaf.traj").read_bytes()
     cut = tmp_path / "cut.traj"
     cut.write_bytes(data[: len(data) // 3])
@@ -166,3 +166,36 @@ def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monk
     assert summary["energy"] == pytest.approx(first["energy"], rel=1e-12)
     assert checkpoint.load(tmp_path / "Membrane_setup.npz")["step"] == saved["step"]
     capsys.readouterr()
+
+
+def test_relax_says_plainly_whether_it_converged(tmp_path, capsys):
+    """Exit 0 and "converged" only when fmax was reached; 4 and "not converged" otherwise."""
+    loose = _write(tmp_path, SMALL.replace("fmax = 1e-3", "fmax = 0.5"), "loose.toml")
+    assert main(["relax", str(loose), "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("converged: energy") and "aseleaf relax: 128 atoms (16×4×2 strip" in err
+    assert json.loads((tmp_path / "a" / "summary.json").read_text())["status"] == "converged"
+    tight = _write(tmp_path, SMALL, "tight.toml")
+    assert main(["relax", str(tight), "--out", str(tmp_path / "b")]) == EXIT_NOT_CONVERGED
+    out, err = capsys.readouterr()
+    assert out.splitlines()[-1].startswith("not converged: energy")
+    assert "steps 400 of 400" in out and "FIRE to fmax 0.001 in at most 400 steps" in err
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert summary["status"] == "not converged" and not summary["converged"]
+
+
+def test_readme_config_block_shows_exactly_the_defaults():
+    """The README's config block: every key at its default, so a reader can trust it."""
+    import re
+    from pathlib import Path
+
+    from aseleaf.config import DEFAULTS, parse_config, tomllib
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    block = re.search(r"A config: every key.*?```toml\n(.*?)```", readme, re.S).group(1)
+    cfg = parse_config(tomllib.loads(block))
+    assert cfg.sheet == DEFAULTS["sheet"] and cfg.relax == DEFAULTS["relax"]
+    commented = set(re.findall(r"^# (\w+) =", block, re.M))
+    written = set(re.findall(r"^(\w+) =", block, re.M))
+    assert set(DEFAULTS["sheet"]) | set(DEFAULTS["relax"]) <= written | commented
+    assert commented == {"period", "maxstep", "modes"}  # None by default / start options

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import aseleaf
-from aseleaf.cli import main
+from aseleaf.cli import EXIT_NOT_CONVERGED, main
 from aseleaf.errors import InputError
 from aseleaf.relax import RelaxDiverged
 
@@ -132,7 +132,7 @@ def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("ref")
     cfg = d / "run.toml"
     cfg.write_text(CFG.format(steps=3000))
-    assert main(["relax", str(cfg), "--out", str(d / "out"), "--quiet"]) == 0
+    assert main(["relax", str(cfg), "--out", str(d / "out"), "--quiet"]) == EXIT_NOT_CONVERGED
     return cfg, json.loads((d / "out" / "summary.json").read_text())
 
 
@@ -156,7 +156,7 @@ def test_killed_cli_run_resumes_to_the_same_result(tmp_path, reference, sig):
     summary_stop = summary["steps"] if sig != signal.SIGKILL else None
     # both forms: --resume DIR, and --resume --out DIR
     form = ["--resume", str(out)] if sig == signal.SIGTERM else ["--resume", "--out", str(out)]
-    assert main(["relax", *form, "--quiet"]) == 0
+    assert main(["relax", *form, "--quiet"]) == EXIT_NOT_CONVERGED
     summary = json.loads((out / "summary.json").read_text())
     assert summary["steps"] == ref["steps"] == 3000
     assert summary["energy"] == pytest.approx(ref["energy"], rel=1e-9)
@@ -173,12 +173,12 @@ def test_resume_with_a_changed_config_says_what_changed(tmp_path, capsys):
     cfg = tmp_path / "run.toml"
     cfg.write_text(CFG.format(steps=50))
     out = tmp_path / "out"
-    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == EXIT_NOT_CONVERGED
     cfg.write_text(CFG.format(steps=80).replace("nx = 40", "nx = 42"))
     assert main(["relax", str(cfg), "--resume", "--out", str(out), "--quiet"]) == 2
     assert "sheet.nx: 40 -> 42" in capsys.readouterr().err
     cfg.write_text(CFG.format(steps=80))  # only the step budget changed: fine
-    assert main(["relax", str(cfg), "--resume", "--out", str(out), "--quiet"]) == 0
+    assert main(["relax", str(cfg), "--resume", "--out", str(out), "--quiet"]) == EXIT_NOT_CONVERGED
     assert json.loads((out / "summary.json").read_text())["steps"] == 80
 
 
@@ -239,9 +239,9 @@ def test_fuzzed_configs_end_in_a_clean_error_or_a_run(tmp_path, capsys, text):
     out = tmp_path / f"out{abs(hash(text))}"
     code = main(["relax", str(cfg), "--out", str(out), "--quiet", "--overwrite"])
     err = capsys.readouterr().err
-    assert code in (0, 2), (code, err)
+    assert code in (0, 2, EXIT_NOT_CONVERGED), (code, err)
     if code == 2:
-        assert err.startswith("aseleaf: error:") and "Traceback" not in err
+        assert err.splitlines()[-1].startswith("aseleaf: error:") and "Traceback" not in err
     else:  # a run: it wrote its summary and kept to the step budget of its [relax] table
         summary = json.loads((out / "summary.json").read_text())
         assert np.isfinite(summary["energy"])
@@ -283,5 +283,5 @@ def test_no_stray_files_after_a_finished_run(tmp_path):
     cfg = tmp_path / "run.toml"
     cfg.write_text(CFG.format(steps=30))
     out = tmp_path / "out"
-    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == EXIT_NOT_CONVERGED
     assert sorted(os.listdir(out)) == ["checkpoint.npz", "leaf.glb", "leaf.traj", "summary.json"]

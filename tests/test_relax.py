@@ -120,3 +120,14 @@ def test_relax_from_the_taper_start_of_a_cylinder():
     taper = aseleaf.cylinder(60, 8, Inverse(0.5 * 2 * math.pi / 60), noise=0, start="taper")
     assert taper.get_potential_energy() < 0.05 * e_cylinder
     assert r.energy <= taper.get_potential_energy()
+
+
+def test_progress_lines_when_stderr_is_not_a_terminal(capsys, monkeypatch):
+    """Off a terminal, relax() prints a line every PROGRESS_SECONDS (here: every chance)."""
+    monkeypatch.setattr("aseleaf.run.PROGRESS_SECONDS", 0.0)
+    at = aseleaf.strip(12, 4, "1 - y/30", period=11.0)
+    aseleaf.relax(at, steps=30, initial="flat")
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("relax: step")]
+    assert len(lines) >= 2 and all("fmax" in ln and "steps/s" in ln for ln in lines)
+    aseleaf.relax(at, steps=30, initial="flat", progress=False)
+    assert "relax: step" not in capsys.readouterr().err

@@ -75,7 +75,7 @@ def optimizer_step_split(at, name: str, steps: int = 30) -> tuple[float, float]:
     """(calculator, optimizer) seconds per step of an ASE optimizer on ``at``."""
     from threadpoolctl import threadpool_limits
 
-    from aseleaf.relax import _optimizer_class
+    from aseleaf.optimizers import make_optimizer
 
     calc_time = [0.0]
     inner = at.calc.calculate
@@ -87,7 +87,7 @@ def optimizer_step_split(at, name: str, steps: int = 30) -> tuple[float, float]:
 
     at.calc.calculate = timed
     try:
-        with threadpool_limits(1, "blas"), _optimizer_class(name, len(at))(at, logfile=None) as opt:
+        with threadpool_limits(1, "blas"), make_optimizer(name, at, len(at)) as opt:
             opt.run(fmax=1e-12, steps=2)  # warm up
             calc_time[0] = 0.0
             t = time.perf_counter()

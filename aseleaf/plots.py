@@ -279,17 +279,33 @@ def material_plane(atoms: Atoms, ax: Axes, color_by: str | np.ndarray = "height"
 
 def read_convergence(traj_path: str | Path, interval: int | None = None
                      ) -> dict[str, Any]:
-    """(step, energy, fmax) of every frame of a trajectory whose frames carry energy and forces.
+    """(step, energy, fmax) of a relaxation: every step, or every frame of its trajectory.
 
-    The step is ``atoms.info["step"]`` when the frames carry it, else frame index ×
-    ``interval`` when given, else the frame index.
+    A trajectory written by ``aseleaf relax`` has the run's checkpoint beside
+    it (``checkpoint.npz``), whose history holds every step; it is used when
+    it covers the trajectory. Otherwise every frame that carries energy and
+    forces gives a row; its step is ``atoms.info["step"]`` when the frames
+    carry it, else frame index × ``interval`` when given, else the frame index.
     """
-    from ase.io import read
-
-    from .calculator import fmax
+    from . import checkpoint
     from .io import read_frames
 
     read_frames(traj_path, -1)  # a missing or unreadable file: a clear InputError
+    beside = Path(traj_path).with_name("checkpoint.npz")
+    frames = _frame_rows(traj_path, interval)
+    if beside.is_file():
+        rows = np.asarray(checkpoint.load(beside)["history"], dtype=float).reshape(-1, 3)
+        if len(rows) > len(frames["step"]) and rows[-1, 0] >= frames["step"][-1]:
+            return {"step": rows[:, 0], "energy": rows[:, 1], "fmax": rows[:, 2],
+                    "xlabel": "optimizer step", "source": str(beside)}
+    return frames
+
+
+def _frame_rows(traj_path: str | Path, interval: int | None) -> dict[str, Any]:
+    from ase.io import read
+
+    from .calculator import fmax
+
     frames = read(str(traj_path), index=":", format="traj")
     energy, fmax_k, step = [], [], []
     for k, at in enumerate(frames):
@@ -307,23 +323,34 @@ def read_convergence(traj_path: str | Path, interval: int | None = None
     else:
         x, xlabel = np.arange(len(frames), dtype=float), "trajectory frame"
     return {"step": x, "energy": np.asarray(energy), "fmax": np.asarray(fmax_k),
-            "xlabel": xlabel}
+            "xlabel": xlabel, "source": str(traj_path)}
 
 
 def convergence(traj_path: str | Path, out_path: str | Path, interval: int | None = None,
                 dpi: int = 150) -> Path:
-    """Energy and fmax against optimizer step for an aseleaf trajectory, saved to ``out_path``
-    (.png or .pdf); see :func:`read_convergence` for the step axis."""
+    """Energy, E − E_final (log) and fmax against optimizer step, saved to ``out_path``.
+
+    ``out_path`` is .png or .pdf; see :func:`read_convergence` for the rows.
+    The title names the run (the trajectory's folder and file).
+    """
     out_path = check_suffix(out_path)
     data = read_convergence(traj_path, interval)
-    fig = new_figure(figsize=(6.0, 5.0))
-    ax_e, ax_f = fig.subplots(2, 1, sharex=True)
-    ax_e.plot(data["step"], data["energy"], ".-", ms=3)
+    step, energy = data["step"], data["energy"]
+    fig = new_figure(figsize=(6.0, 7.0))
+    ax_e, ax_d, ax_f = fig.subplots(3, 1, sharex=True)
+    marker = ".-" if len(step) < 300 else "-"
+    ax_e.plot(step, energy, marker, ms=3)
     ax_e.set_ylabel(r"energy / $\mathcal{K}a^3$")
-    ax_e.set_title(Path(traj_path).name)
-    ax_f.semilogy(data["step"], data["fmax"], ".-", ms=3, color="C3")
+    path = Path(traj_path)
+    ax_e.set_title(f"{path.parent.name}/{path.name}: E = {energy[-1]:.6g}, "
+                   f"fmax = {data['fmax'][-1]:.2e} at step {step[-1]:.0f}", fontsize=9)
+    above = energy[:-1] - energy[-1]
+    keep = above > 0
+    ax_d.semilogy(step[:-1][keep], above[keep], marker, ms=3, color="C2")
+    ax_d.set_ylabel(r"$E - E_\mathrm{final}$")
+    ax_f.semilogy(step, data["fmax"], marker, ms=3, color="C3")
     ax_f.set_ylabel(r"fmax / $\mathcal{K}a^2$")
     ax_f.set_xlabel(data["xlabel"])
-    for ax in (ax_e, ax_f):
+    for ax in (ax_e, ax_d, ax_f):
         ax.grid(alpha=0.3)
     return save(fig, out_path, dpi=dpi)

@@ -28,8 +28,8 @@ __all__ = ["Run", "Guard", "StopRequest", "MAX_STRETCH", "HISTORY_EVERY", "PROGR
 
 #: a bond longer than this factor times its rest length stops the run
 MAX_STRETCH = 10.0
-#: steps between rows of a run's (step, energy, fmax) history
-HISTORY_EVERY = 10
+#: steps between rows of a run's (step, energy, fmax) history (24 bytes a row)
+HISTORY_EVERY = 1
 #: seconds between progress lines when stderr is not a terminal
 PROGRESS_SECONDS = 30.0
 

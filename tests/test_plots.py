@@ -98,6 +98,24 @@ def test_convergence_plot_of_a_relaxation(tmp_path, is_picture):
     assert plots.convergence(traj, tmp_path / "convergence.pdf").stat().st_size > 1000
 
 
+def test_convergence_plot_reads_every_step_from_the_run_checkpoint(tmp_path):
+    """Beside a checkpointed run's trajectory, the checkpoint's history gives every step."""
+    at = aseleaf.strip(16, 4, "1 - y/20", period=15.0, noise=0.02)
+    traj, ck = tmp_path / "leaf.traj", tmp_path / "checkpoint.npz"
+    r = aseleaf.relax(at, fmax=1e-9, steps=40, trajectory=traj, traj_interval=20,
+                      checkpoint=ck, progress=False)
+    data = plots.read_convergence(traj)
+    assert data["source"] == str(ck)
+    np.testing.assert_array_equal(data["step"], np.arange(41))
+    np.testing.assert_allclose(data["energy"], [row[1] for row in r.history], rtol=0)
+    assert data["energy"][-1] == pytest.approx(r.energy, rel=1e-12)
+    assert data["fmax"][-1] == pytest.approx(r.fmax, rel=1e-12)
+    (tmp_path / "alone").mkdir()  # without its checkpoint: the frames, steps 0, 20, 40
+    frames = plots.read_convergence(traj.rename(tmp_path / "alone" / "leaf.traj"))
+    assert frames["source"].endswith("alone/leaf.traj")
+    np.testing.assert_array_equal(frames["step"], [0, 20, 40])
+
+
 def test_convergence_needs_energies(tmp_path):
     from ase.io import write
 

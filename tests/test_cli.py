@@ -119,6 +119,7 @@ def test_truncated_and_foreign_trajectories(tmp_path, capsys):
     cfg = _write(tmp_path, SMALL)
     out = tmp_path / "out"
     assert main(["relax", str(cfg), "--out", str(out), "--quiet"]) == EXIT_NOT_CONVERGED
+    capsys.readouterr()
     data = (out / "leaf.traj").read_bytes()
     cut = tmp_path / "cut.traj"
     cut.write_bytes(data[: len(data) // 3])

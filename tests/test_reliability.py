@@ -241,7 +241,10 @@ def test_fuzzed_configs_end_in_a_clean_error_or_a_run(tmp_path, capsys, text):
     err = capsys.readouterr().err
     assert code in (0, 2, EXIT_NOT_CONVERGED), (code, err)
     if code == 2:
-        assert err.splitlines()[-1].startswith("aseleaf: error:") and "Traceback" not in err
+        # the error, after at most the run's start-up line (an error found once it started)
+        before = err[:err.index("aseleaf: error:")]
+        assert before == "" or before.startswith("aseleaf relax: ") and before.count("\n") == 1
+        assert "Traceback" not in err
     else:  # a run: it wrote its summary and kept to the step budget of its [relax] table
         summary = json.loads((out / "summary.json").read_text())
         assert np.isfinite(summary["energy"])

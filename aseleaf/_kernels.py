@@ -1,101 +1,630 @@
-"""Numba kernels for Eq. `energy2`, E = 𝒦/(2a) Σ_b (|u_b|² − r_b²)².
+"""Numba kernels for Eq. `energy2`, E = 𝒦/(2a) Σ_b (|u_b|² − r_b²)², on the lattice's own grid.
 
-Two race-free parallel passes:
+Atoms are ordered (layer k, row r, column c), n = (k·ny + r)·nx + c, so every
+bond is a fixed offset in that grid that depends only on the parities of the
+row and the layer: no index arrays are read. From atom (k, r, c), with
+p = r mod 2 and s = −1 for an even layer, +1 for an odd one, the six
+*forward* bonds d = 0…5 go to
 
-1. over bonds: u_b = x_j + n_b·c − x_i (c = cell[0] of an x-periodic cell,
-   zero otherwise), d_b = |u_b|² − r_b², energy Σ d_b² and virial
-   Σ d_b u_b ⊗ u_b as reductions;
-2. over atoms, through a CSR list of each atom's bonds: F_n = (2𝒦/a) Σ d_b v,
-   v = x_m + s·c − x_n pointing from atom n to its partner m, and the per-atom
-   energy ½ Σ 𝒦/(2a) d_b².
+====  ==================  ===========================================
+d     partner             bond
+====  ==================  ===========================================
+0     (k, r, c+1)         in-layer, along x
+1     (k, r+1, c+p−1)     in-layer, to the next row
+2     (k, r+1, c+p)       in-layer, to the next row
+3     (k+1, r, c)         to the layer above
+4     (k+1, r+s, c+p−1)   to the layer above
+5     (k+1, r+s, c+p)     to the layer above
+====  ==================  ===========================================
 
-A bond vector is taken as the nearest image along c, so moving an atom by a
-whole period (e.g. ``atoms.wrap()``) leaves the energy unchanged; the stored
-shifts n_b make that correction zero for an unwrapped sheet.
+(:func:`forward`). A column c + o outside 0…nx−1 wraps with shift ±1 when the
+sheet is periodic in x and is no bond otherwise. Every atom has at most 12
+neighbours: its own forward bonds and the forward bonds of others that end
+on it (:func:`_neighbour`).
 
-Each thread writes only its own bonds' d_b and its own atoms' forces.
-:func:`energy_forces_numpy` is the plain NumPy version the benchmark compares to.
+Rest lengths r_b² come as tables ``rin`` (layers, ny, 3) and ``rup``
+(layers − 1, ny, 3) per (layer, row, direction) when the metric depends on y
+alone, or as per-bond tables ``rin_x`` (layers, ny, 3, nx + 2) and ``rup_x``
+(layers − 1, ny, 3, nx + 2), bond from column c at index c + 1, with ghost
+columns 0 and nx + 1 holding the wrapped neighbours' values.
+
+:func:`stencil` is the fast kernel, one fused pass: rows are copied in turn
+into a rolling buffer of three rows (x, y, z apart, with ghost columns that
+hold the periodic images x_{nx−1} − c and x_0 + c), and each atom sums its
+own force from all its bonds (each bond is evaluated from both ends; the
+writes are each atom's own, so there is no scatter and no race). It takes
+no nearest image: it reports the largest |u_b|², and when that reaches λ²/4
+(λ = |cell[0]|) the caller unwraps (:func:`unwrap`) and, failing that, uses
+:func:`generic`, which takes the nearest image of every bond as the
+reference implementation :func:`energy_forces_numpy` does.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types, uint64
+from numba.extending import intrinsic
+
+#: floating-point freedoms for the sums: reassociation (vectorised reductions) and FMA
+FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
 
 
-@njit(inline="always", cache=True)
-def _nearest_image(ux, uy, uz, cellx_3, cc):  # pragma: no cover - numba
-    if cc > 0.0:
-        n = np.round((ux * cellx_3[0] + uy * cellx_3[1] + uz * cellx_3[2]) / cc)
-        ux -= n * cellx_3[0]
-        uy -= n * cellx_3[1]
-        uz -= n * cellx_3[2]
-    return ux, uy, uz
+# ---------------------------------------------------------------------------
+# The grid
+# ---------------------------------------------------------------------------
+@njit(cache=True)
+def forward(k, r, d, ny, layers):  # pragma: no cover - numba
+    """(k2, r2, o) of forward bond d from row (k, r): partner (k2, r2, c + o); k2 = −1: none."""
+    p = r & 1
+    s = -1 if (k & 1) == 0 else 1
+    if d == 0:
+        return k, r, 1
+    if d <= 2:
+        if r + 1 >= ny:
+            return -1, 0, 0
+        return k, r + 1, p - 2 + d
+    if k + 1 >= layers:
+        return -1, 0, 0
+    if d == 3:
+        return k + 1, r, 0
+    if r + s < 0 or r + s >= ny:
+        return -1, 0, 0
+    return k + 1, r + s, p - 5 + d
 
 
-@njit(parallel=True, cache=True)
-def bond_pass(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, d_b):  # pragma: no cover - numba
-    energy = 0.0
-    vxx = vyy = vzz = vyz = vxz = vxy = 0.0
-    cc = cellx_3[0] ** 2 + cellx_3[1] ** 2 + cellx_3[2] ** 2
-    for b in prange(len(i_b)):
-        i, j, s = i_b[b], j_b[b], shift_b[b]
-        ux, uy, uz = _nearest_image(pos_i3[j, 0] - pos_i3[i, 0] + s * cellx_3[0],
-                                    pos_i3[j, 1] - pos_i3[i, 1] + s * cellx_3[1],
-                                    pos_i3[j, 2] - pos_i3[i, 2] + s * cellx_3[2], cellx_3, cc)
-        d = ux * ux + uy * uy + uz * uz - rest2_b[b]
-        d_b[b] = d
-        energy += d * d
-        vxx += d * ux * ux
-        vyy += d * uy * uy
-        vzz += d * uz * uz
-        vyz += d * uy * uz
-        vxz += d * ux * uz
-        vxy += d * ux * uy
-    return energy, np.array([vxx, vyy, vzz, vyz, vxz, vxy])
+@njit(cache=True)
+def bond_count(nx, ny, layers, periodic):  # pragma: no cover - numba
+    """The number of bonds of the grid (each counted once)."""
+    n = 0
+    for k in range(layers):
+        for r in range(ny):
+            for d in range(6):
+                k2, r2, o = forward(k, r, d, ny, layers)
+                if k2 >= 0:
+                    n += nx if periodic else nx - abs(o)
+    return n
 
 
-@njit(parallel=True, cache=True)
-def atom_pass(pos_i3, cellx_3, ptr_i, nbr_k, bond_k, shift_k, d_b, forces_i3,
-              energies_i):  # pragma: no cover - numba
-    cc = cellx_3[0] ** 2 + cellx_3[1] ** 2 + cellx_3[2] ** 2
-    for n in prange(len(ptr_i) - 1):
-        fx = fy = fz = e = 0.0
-        for k in range(ptr_i[n], ptr_i[n + 1]):
-            m, s, d = nbr_k[k], shift_k[k], d_b[bond_k[k]]
-            vx, vy, vz = _nearest_image(pos_i3[m, 0] + s * cellx_3[0] - pos_i3[n, 0],
-                                        pos_i3[m, 1] + s * cellx_3[1] - pos_i3[n, 1],
-                                        pos_i3[m, 2] + s * cellx_3[2] - pos_i3[n, 2],
-                                        cellx_3, cc)
-            fx += d * vx
-            fy += d * vy
-            fz += d * vz
-            e += d * d
-        forces_i3[n, 0] = fx
-        forces_i3[n, 1] = fy
-        forces_i3[n, 2] = fz
-        energies_i[n] = e
+@njit(cache=True)
+def rest_index(tab, kt, rt, dt, ny, layers, width):  # pragma: no cover - numba
+    """Where forward bond dt of row (kt, rt) starts in the flat rest table (see module doc)."""
+    base = 0 if tab == 0 else layers * ny * 3 * width
+    return base + ((kt * ny + rt) * 3 + dt) * width
 
 
-def bond_csr(n_atoms: int, i_b: np.ndarray, j_b: np.ndarray, shift_b: np.ndarray):
-    """Per-atom bond lists: (ptr_i, nbr_k, bond_k, shift_k), both ends of every bond.
+@njit(cache=True)
+def fill_bonds(nx, ny, layers, periodic, rest, width, i_b, j_b, shift_b,
+               rest2_b):  # pragma: no cover - numba
+    """Bonds in atom order (i, then d), i < j: fills whichever outputs are not empty."""
+    b = 0
+    for k in range(layers):
+        for r in range(ny):
+            for d in range(6):
+                k2, r2, o = forward(k, r, d, ny, layers)
+                if k2 < 0:
+                    continue
+                at = rest_index(0 if d < 3 else 1, k, r, d % 3, ny, layers, width)
+                for c in range(nx):
+                    c2, s = c + o, 0
+                    if c2 < 0 or c2 >= nx:
+                        if not periodic:
+                            continue
+                        s = -1 if c2 < 0 else 1
+                        c2 -= s * nx
+                    i = (k * ny + r) * nx + c
+                    j = (k2 * ny + r2) * nx + c2
+                    if j < i:  # only the x-bond across the seam runs backwards
+                        i, j, s = j, i, -s
+                    if i_b.size > 0:
+                        i_b[b] = i
+                        j_b[b] = j
+                        shift_b[b] = s
+                    if rest2_b.size > 0:
+                        rest2_b[b] = rest[at] if width == 1 else rest[at + 1 + c]
+                    b += 1
+    return b
 
-    For atom n the entry k names its partner m = nbr_k[k], the bond, and the
-    shift s with which the partner is seen from n (+n_b from i, −n_b from j).
+
+@njit(cache=True)
+def neighbour(k, r, t, ny, layers):  # pragma: no cover - numba
+    """Neighbour t = 0…11 of row (k, r): (k2, r2, o, tab, kt, rt, dt, ot); k2 = −1: none.
+
+    The partner is (k2, r2, c + o); its bond is the forward bond dt of row
+    (kt, rt) from column c + ot, in-layer (tab 0, d = dt) or not (tab 1, d = 3 + dt).
     """
-    n_b = len(i_b)
-    owner_k = np.concatenate([i_b, j_b])
-    order = np.argsort(owner_k, kind="stable")
-    nbr_k = np.concatenate([j_b, i_b])[order].astype(np.int32)
-    bond_k = np.concatenate([np.arange(n_b), np.arange(n_b)])[order].astype(np.int32)
-    shift_k = np.concatenate([shift_b, -shift_b])[order].astype(np.int8)
-    ptr_i = np.zeros(n_atoms + 1, dtype=np.int64)
-    np.cumsum(np.bincount(owner_k, minlength=n_atoms), out=ptr_i[1:])
-    return ptr_i, nbr_k, bond_k, shift_k
+    p = r & 1
+    s = -1 if (k & 1) == 0 else 1
+    none = (-1, 0, 0, 0, 0, 0, 0, 0)
+    if t == 0:
+        return k, r, 1, 0, k, r, 0, 0
+    if t == 1:
+        return k, r, -1, 0, k, r, 0, -1
+    if t <= 3:
+        if r + 1 >= ny:
+            return none
+        return k, r + 1, p - 3 + t, 0, k, r, t - 1, 0
+    if t <= 5:
+        if r < 1:
+            return none
+        return k, r - 1, p - 5 + t, 0, k, r - 1, 6 - t, p - 5 + t
+    if t <= 8:
+        if k + 1 >= layers:
+            return none
+        if t == 6:
+            return k + 1, r, 0, 1, k, r, 0, 0
+        if r + s < 0 or r + s >= ny:
+            return none
+        return k + 1, r + s, p - 8 + t, 1, k, r, t - 6, 0
+    if k < 1:
+        return none
+    if t == 9:
+        return k - 1, r, 0, 1, k - 1, r, 0, 0
+    if r + s < 0 or r + s >= ny:
+        return none
+    return k - 1, r + s, p - 11 + t, 1, k - 1, r + s, 12 - t, p - 11 + t
+
+
+# ---------------------------------------------------------------------------
+# The reference: one atom, all its bonds, nearest image on each
+# ---------------------------------------------------------------------------
+@njit(cache=True)
+def _atom(pos, cellx, nx, ny, layers, periodic, rest, width, k, r, c,
+          vir):  # pragma: no cover - numba
+    """Atom (k, r, c), nearest image on each bond: (Σ d u, Σ d², max |u|²/r²); virial into vir."""
+    cc = cellx[0] * cellx[0] + cellx[1] * cellx[1] + cellx[2] * cellx[2]
+    n = (k * ny + r) * nx + c
+    fx = fy = fz = ee = smax = 0.0
+    for t in range(12):
+        k2, r2, o, tab, kt, rt, dt, ot = neighbour(k, r, t, ny, layers)
+        if k2 < 0:
+            continue
+        c2, ct, s = c + o, (c + ot) % nx, 0
+        if c2 < 0 or c2 >= nx:
+            if not periodic:
+                continue
+            s = -1 if c2 < 0 else 1
+            c2 -= s * nx
+        m = (k2 * ny + r2) * nx + c2
+        ux = pos[m, 0] - pos[n, 0] + s * cellx[0]
+        uy = pos[m, 1] - pos[n, 1] + s * cellx[1]
+        uz = pos[m, 2] - pos[n, 2] + s * cellx[2]
+        if cc > 0.0:
+            w = np.round((ux * cellx[0] + uy * cellx[1] + uz * cellx[2]) / cc)
+            ux -= w * cellx[0]
+            uy -= w * cellx[1]
+            uz -= w * cellx[2]
+        uu = ux * ux + uy * uy + uz * uz
+        at = rest_index(tab, kt, rt, dt, ny, layers, width)
+        r2b = rest[at] if width == 1 else rest[at + 1 + ct]
+        d = uu - r2b
+        fx += d * ux
+        fy += d * uy
+        fz += d * uz
+        ee += d * d
+        smax = max(smax, uu / r2b)
+        if vir.size > 0:
+            vir[0] += d * ux * ux
+            vir[1] += d * uy * uy
+            vir[2] += d * uz * uz
+            vir[3] += d * uy * uz
+            vir[4] += d * ux * uz
+            vir[5] += d * ux * uy
+    return fx, fy, fz, ee, smax
+
+
+@njit(cache=True)
+def generic(pos, cellx, nx, ny, layers, periodic, rest, width, scale, escale, forces, energies,
+            vir):  # pragma: no cover - numba
+    """Every atom by :func:`_atom` (nearest image on every bond): (Σ_b d², max |u|²/r²).
+
+    The fallback for sheets the stencil cannot take. Forces ×scale, per-atom
+    Σ d² ×escale into ``energies`` unless empty; ``vir`` (unless empty) +=
+    Σ over bond ends of d u⊗u, i.e. 2 Σ_b d u⊗u.
+    """
+    total = smax = 0.0
+    for k in range(layers):
+        for r in range(ny):
+            for c in range(nx):
+                fx, fy, fz, ee, s2 = _atom(pos, cellx, nx, ny, layers, periodic, rest, width,
+                                           k, r, c, vir)
+                n = (k * ny + r) * nx + c
+                forces[n, 0] = scale * fx
+                forces[n, 1] = scale * fy
+                forces[n, 2] = scale * fz
+                if energies.size > 0:
+                    energies[n] = escale * ee
+                total += ee
+                smax = max(smax, s2)
+    return 0.5 * total, smax
+
+
+# ---------------------------------------------------------------------------
+# The stencil
+# ---------------------------------------------------------------------------
+@intrinsic
+def _bits(typingctx, x):  # pragma: no cover - numba typing
+    """The IEEE bits of a float64 as an int64: ordered as the float for x ≥ 0.
+
+    LLVM vectorises an integer max reduction but not a floating-point one, so
+    the stretch max|u|²/r² is taken over these bits.
+    """
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _float(typingctx, b):  # pragma: no cover - numba typing
+    """The inverse of :func:`_bits`."""
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _by_row(S, bx, by, bz, m, xn, yn, zn, r2, inv):  # pragma: no cover - numba
+    """One bond end, rest length of the row: S = (Σ d u_x, Σ d u_y, Σ d u_z, Σ d², max bits)."""
+    ux = bx[m] - xn
+    uy = by[m] - yn
+    uz = bz[m] - zn
+    uu = ux * ux + uy * uy + uz * uz
+    d = uu - r2
+    b = _bits(uu * inv)
+    return (S[0] + d * ux, S[1] + d * uy, S[2] + d * uz, S[3] + d * d,
+            b if b > S[4] else S[4])  # a select: LLVM vectorises this max, not max()
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _by_bond(S, bx, by, bz, m, xn, yn, zn, rest, q):  # pragma: no cover - numba
+    """One bond end, rest length rest[q] (0 for no bond, where also u = 0)."""
+    ux = bx[m] - xn
+    uy = by[m] - yn
+    uz = bz[m] - zn
+    uu = ux * ux + uy * uy + uz * uz
+    r2 = rest[q]
+    d = uu - r2
+    b = _bits(uu / (r2 + 1e-300))
+    return (S[0] + d * ux, S[1] + d * uy, S[2] + d * uz, S[3] + d * d,
+            b if b > S[4] else S[4])
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _cols9_row(b, own, ST, RS, IR, F, scale, c0, c1):  # pragma: no cover - numba
+    """Columns c0…c1−1 of one row, 9 neighbours, rest lengths of the row: (max |u|²/r², Σ d²).
+
+    Atom c of the row is at b[:, own + c], its neighbour t at b[:, ST[t] + c]
+    (b: the rolling buffer, x, y, z apart); its force, ×scale, goes to
+    F[3c…3c+2] (F: the row's forces, flat: one store stream keeps LLVM's alias
+    checks few enough for it to vectorise the loop). Rest lengths RS[t], 1/r² IR[t].
+    """
+    bx, by, bz = b[0], b[1], b[2]
+    o = uint64(own)
+    s0, s1, s2, s3, s4, s5, s6, s7, s8 = (uint64(ST[0]), uint64(ST[1]), uint64(ST[2]),
+                                          uint64(ST[3]), uint64(ST[4]), uint64(ST[5]),
+                                          uint64(ST[6]), uint64(ST[7]), uint64(ST[8]))
+    R0, R1, R2, R3, R4, R5, R6, R7, R8 = RS
+    I0, I1, I2, I3, I4, I5, I6, I7, I8 = IR
+    smax, e = 0, 0.0
+    for c in range(uint64(c0), uint64(c1)):
+        xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
+        S = (0.0, 0.0, 0.0, 0.0, smax)
+        S = _by_row(S, bx, by, bz, s0 + c, xn, yn, zn, R0, I0)
+        S = _by_row(S, bx, by, bz, s1 + c, xn, yn, zn, R1, I1)
+        S = _by_row(S, bx, by, bz, s2 + c, xn, yn, zn, R2, I2)
+        S = _by_row(S, bx, by, bz, s3 + c, xn, yn, zn, R3, I3)
+        S = _by_row(S, bx, by, bz, s4 + c, xn, yn, zn, R4, I4)
+        S = _by_row(S, bx, by, bz, s5 + c, xn, yn, zn, R5, I5)
+        S = _by_row(S, bx, by, bz, s6 + c, xn, yn, zn, R6, I6)
+        S = _by_row(S, bx, by, bz, s7 + c, xn, yn, zn, R7, I7)
+        S = _by_row(S, bx, by, bz, s8 + c, xn, yn, zn, R8, I8)
+        k = uint64(3) * c
+        F[k] = scale * S[0]
+        F[k + uint64(1)] = scale * S[1]
+        F[k + uint64(2)] = scale * S[2]
+        e += S[3]
+        smax = S[4]
+    return _float(smax), e
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _cols9_bond(b, own, ST, rest, RQ, F, scale, c0, c1):  # pragma: no cover - numba
+    """:func:`_cols9_row` with a rest length per bond: rest[RQ[t] + c]."""
+    bx, by, bz = b[0], b[1], b[2]
+    o = uint64(own)
+    s0, s1, s2, s3, s4, s5, s6, s7, s8 = (uint64(ST[0]), uint64(ST[1]), uint64(ST[2]),
+                                          uint64(ST[3]), uint64(ST[4]), uint64(ST[5]),
+                                          uint64(ST[6]), uint64(ST[7]), uint64(ST[8]))
+    q0, q1, q2, q3, q4, q5, q6, q7, q8 = (uint64(RQ[0]), uint64(RQ[1]), uint64(RQ[2]),
+                                          uint64(RQ[3]), uint64(RQ[4]), uint64(RQ[5]),
+                                          uint64(RQ[6]), uint64(RQ[7]), uint64(RQ[8]))
+    smax, e = 0, 0.0
+    for c in range(uint64(c0), uint64(c1)):
+        xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
+        S = (0.0, 0.0, 0.0, 0.0, smax)
+        S = _by_bond(S, bx, by, bz, s0 + c, xn, yn, zn, rest, q0 + c)
+        S = _by_bond(S, bx, by, bz, s1 + c, xn, yn, zn, rest, q1 + c)
+        S = _by_bond(S, bx, by, bz, s2 + c, xn, yn, zn, rest, q2 + c)
+        S = _by_bond(S, bx, by, bz, s3 + c, xn, yn, zn, rest, q3 + c)
+        S = _by_bond(S, bx, by, bz, s4 + c, xn, yn, zn, rest, q4 + c)
+        S = _by_bond(S, bx, by, bz, s5 + c, xn, yn, zn, rest, q5 + c)
+        S = _by_bond(S, bx, by, bz, s6 + c, xn, yn, zn, rest, q6 + c)
+        S = _by_bond(S, bx, by, bz, s7 + c, xn, yn, zn, rest, q7 + c)
+        S = _by_bond(S, bx, by, bz, s8 + c, xn, yn, zn, rest, q8 + c)
+        k = uint64(3) * c
+        F[k] = scale * S[0]
+        F[k + uint64(1)] = scale * S[1]
+        F[k + uint64(2)] = scale * S[2]
+        e += S[3]
+        smax = S[4]
+    return _float(smax), e
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _cols3_row(b, own, ST, RS, IR, F, scale, c0, c1):  # pragma: no cover - numba
+    """Three more neighbours (a middle layer's layer below), added to F."""
+    bx, by, bz = b[0], b[1], b[2]
+    o = uint64(own)
+    s0, s1, s2 = uint64(ST[0]), uint64(ST[1]), uint64(ST[2])
+    R0, R1, R2 = RS
+    I0, I1, I2 = IR
+    smax, e = 0, 0.0
+    for c in range(uint64(c0), uint64(c1)):
+        xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
+        S = (0.0, 0.0, 0.0, 0.0, smax)
+        S = _by_row(S, bx, by, bz, s0 + c, xn, yn, zn, R0, I0)
+        S = _by_row(S, bx, by, bz, s1 + c, xn, yn, zn, R1, I1)
+        S = _by_row(S, bx, by, bz, s2 + c, xn, yn, zn, R2, I2)
+        k = uint64(3) * c
+        F[k] += scale * S[0]
+        F[k + uint64(1)] += scale * S[1]
+        F[k + uint64(2)] += scale * S[2]
+        e += S[3]
+        smax = S[4]
+    return _float(smax), e
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _cols3_bond(b, own, ST, rest, RQ, F, scale, c0, c1):  # pragma: no cover - numba
+    """:func:`_cols3_row` with a rest length per bond."""
+    bx, by, bz = b[0], b[1], b[2]
+    o = uint64(own)
+    s0, s1, s2 = uint64(ST[0]), uint64(ST[1]), uint64(ST[2])
+    q0, q1, q2 = uint64(RQ[0]), uint64(RQ[1]), uint64(RQ[2])
+    smax, e = 0, 0.0
+    for c in range(uint64(c0), uint64(c1)):
+        xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
+        S = (0.0, 0.0, 0.0, 0.0, smax)
+        S = _by_bond(S, bx, by, bz, s0 + c, xn, yn, zn, rest, q0 + c)
+        S = _by_bond(S, bx, by, bz, s1 + c, xn, yn, zn, rest, q1 + c)
+        S = _by_bond(S, bx, by, bz, s2 + c, xn, yn, zn, rest, q2 + c)
+        k = uint64(3) * c
+        F[k] += scale * S[0]
+        F[k + uint64(1)] += scale * S[1]
+        F[k + uint64(2)] += scale * S[2]
+        e += S[3]
+        smax = S[4]
+    return _float(smax), e
+
+
+@njit(cache=True)
+def _load_row(pos, cellx, nx, ny, layers, periodic, r, buf):  # pragma: no cover - numba
+    """Row r of every layer into slot r mod 3 of the rolling buffer, ghost columns included.
+
+    buf[a, (slot·layers + k)·(nx + 2) + 1 + c] is coordinate a of atom (k, r, c);
+    the ghosts at c = −1 and nx are the periodic images x_{nx−1} − c and x_0 + c.
+    """
+    w = nx + 2
+    for k in range(layers):
+        n0 = (k * ny + r) * nx
+        b0 = ((r % 3) * layers + k) * w
+        for c in range(nx):
+            buf[0, b0 + 1 + c] = pos[n0 + c, 0]
+            buf[1, b0 + 1 + c] = pos[n0 + c, 1]
+            buf[2, b0 + 1 + c] = pos[n0 + c, 2]
+        for a in range(3):
+            if periodic:
+                buf[a, b0] = pos[n0 + nx - 1, a] - cellx[a]
+                buf[a, b0 + nx + 1] = pos[n0, a] + cellx[a]
+            else:
+                buf[a, b0] = buf[a, b0 + 1]
+                buf[a, b0 + nx + 1] = buf[a, b0 + nx]
+
+
+@njit(cache=True)
+def _row_setup(k, r, nx, ny, layers, rest, width, st, rs, ir):  # pragma: no cover - numba
+    """Neighbours of row (k, r): buffer starts st[t], rest rs[t] (value or table start), ir[t].
+
+    A missing neighbour is the atom itself (u = 0) with rest 0, so it adds nothing.
+    """
+    w = nx + 2
+    own = ((r % 3) * layers + k) * w + 1
+    zero = len(rest) - width  # the table ends with a row of zeros
+    for t in range(12):
+        k2, r2, o, tab, kt, rt, dt, ot = neighbour(k, r, t, ny, layers)
+        if k2 < 0:
+            st[t], rs[t], ir[t] = own, zero, 0.0
+        else:
+            st[t] = ((r2 % 3) * layers + k2) * w + 1 + o
+            rs[t] = rest_index(tab, kt, rt, dt, ny, layers, width) + (0 if width == 1 else 1 + ot)
+            ir[t] = 1.0 / rest[rs[t]] if width == 1 else 0.0
+    return own
+
+
+@njit(cache=True)
+def _row(buf, rest, width, k, r, nx, ny, layers, F, scale, c0, c1, st, rs,
+         ir):  # pragma: no cover - numba
+    """The stencil over columns c0…c1−1 of row (k, r), forces into F: (max |u|²/r², Σ d²)."""
+    own = _row_setup(k, r, nx, ny, layers, rest, width, st, rs, ir)
+    u = 6 if k + 1 < layers else 9  # the layer above or, for the top layer, the one below
+    S9 = (st[0], st[1], st[2], st[3], st[4], st[5], st[u], st[u + 1], st[u + 2])
+    if width > 1:
+        R9 = (rs[0], rs[1], rs[2], rs[3], rs[4], rs[5], rs[u], rs[u + 1], rs[u + 2])
+        s2, e = _cols9_bond(buf, own, S9, rest, R9, F, scale, c0, c1)
+    else:
+        V9 = (rest[rs[0]], rest[rs[1]], rest[rs[2]], rest[rs[3]], rest[rs[4]], rest[rs[5]],
+              rest[rs[u]], rest[rs[u + 1]], rest[rs[u + 2]])
+        I9 = (ir[0], ir[1], ir[2], ir[3], ir[4], ir[5], ir[u], ir[u + 1], ir[u + 2])
+        s2, e = _cols9_row(buf, own, S9, V9, I9, F, scale, c0, c1)
+    if 0 < k < layers - 1:  # a middle layer: the layer below too
+        S3 = (st[9], st[10], st[11])
+        if width > 1:
+            t2, f = _cols3_bond(buf, own, S3, rest, (rs[9], rs[10], rs[11]), F, scale, c0, c1)
+        else:
+            t2, f = _cols3_row(buf, own, S3, (rest[rs[9]], rest[rs[10]], rest[rs[11]]),
+                               (ir[9], ir[10], ir[11]), F, scale, c0, c1)
+        s2, e = max(s2, t2), e + f
+    return s2, e
+
+
+@njit(cache=True)
+def stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, forces, buf, r0, r1,
+                 out):  # pragma: no cover - numba
+    """Rows r0…r1−1 of every layer: forces ×scale.
+
+    out[0] += Σ d² over the bond ends of these atoms (2× their share of Σ_b d²),
+    out[1] = max(out[1], max |u|²/r²). No nearest image: valid while every
+    |u| < |cell[0]|/2. Free ends (columns 0 and nx − 1) go by :func:`_atom`.
+    """
+    c0, c1 = (0, nx) if periodic else (1, nx - 1)
+    st = np.empty(12, dtype=np.int64)
+    rs = np.empty(12, dtype=np.int64)
+    ir = np.empty(12)
+    no_virial = np.empty(0)
+    flat = forces.reshape(-1)
+    if r0 > 0:
+        _load_row(pos, cellx, nx, ny, layers, periodic, r0 - 1, buf)
+    _load_row(pos, cellx, nx, ny, layers, periodic, r0, buf)
+    total, smax = 0.0, 0.0
+    for r in range(r0, r1):
+        if r + 1 < ny:
+            _load_row(pos, cellx, nx, ny, layers, periodic, r + 1, buf)
+        for k in range(layers):
+            n0 = (k * ny + r) * nx
+            s2, e = _row(buf, rest, width, k, r, nx, ny, layers, flat[3 * n0:3 * (n0 + nx)],
+                         scale, c0, c1, st, rs, ir)
+            smax, total = max(smax, s2), total + e
+            if not periodic:
+                for c in (0, nx - 1):
+                    fx, fy, fz, ee, s2 = _atom(pos, cellx, nx, ny, layers, periodic, rest, width,
+                                               k, r, c, no_virial)
+                    forces[n0 + c, 0] = scale * fx
+                    forces[n0 + c, 1] = scale * fy
+                    forces[n0 + c, 2] = scale * fz
+                    smax, total = max(smax, s2), total + ee
+    out[0] += total
+    out[1] = max(out[1], smax)
+
+
+@njit(parallel=True, cache=True)
+def stencil_parallel(pos, cellx, nx, ny, layers, periodic, rest, width, scale, forces, buf_t,
+                     out_t):  # pragma: no cover - numba
+    """:func:`stencil_rows` on len(buf_t) blocks of rows at once, one per thread."""
+    nt = buf_t.shape[0]
+    for t in prange(nt):
+        r0 = t * ny // nt
+        r1 = (t + 1) * ny // nt
+        if r1 > r0:
+            stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, forces,
+                         buf_t[t], r0, r1, out_t[t])
+
+
+@njit(cache=True)
+def virial(pos, forces, cellx, nx, ny, layers, periodic, rest, width, scale,
+           vir):  # pragma: no cover - numba
+    """Σ_b g_b ⊗ u_b (g_b = scale·d_b u_b) from the forces: −Σ_i F_i ⊗ x_i + Σ_seam s g ⊗ c.
+
+    With u_b = x_j + s_b c − x_i and F_i = Σ ±g_b, Σ_b g_b ⊗ (x_j − x_i) = −Σ_i F_i ⊗ x_i;
+    positions are taken about their mean (ΣF = 0) to keep the sum's rounding
+    small. Only the bonds across the seam (s ≠ 0) need evaluating. Into vir
+    (xx, yy, zz, yz, xz, xy), no nearest image (as :func:`stencil_rows`).
+    """
+    n = len(pos)
+    m0 = m1 = m2 = 0.0
+    for i in range(n):
+        m0 += pos[i, 0]
+        m1 += pos[i, 1]
+        m2 += pos[i, 2]
+    m0, m1, m2 = m0 / n, m1 / n, m2 / n
+    w = np.zeros((3, 3))
+    for i in range(n):
+        x0, x1, x2 = pos[i, 0] - m0, pos[i, 1] - m1, pos[i, 2] - m2
+        for a in range(3):
+            f = forces[i, a]
+            w[a, 0] -= f * x0
+            w[a, 1] -= f * x1
+            w[a, 2] -= f * x2
+    if periodic:
+        _seam_virial(pos, cellx, nx, ny, layers, rest, width, scale, w)
+    vir[0], vir[1], vir[2] = w[0, 0], w[1, 1], w[2, 2]
+    vir[3], vir[4], vir[5] = 0.5 * (w[1, 2] + w[2, 1]), 0.5 * (w[0, 2] + w[2, 0]), 0.5 * (
+        w[0, 1] + w[1, 0])
+
+
+@njit(cache=True)
+def _seam_virial(pos, cellx, nx, ny, layers, rest, width, scale, w):  # pragma: no cover - numba
+    """w += Σ over the bonds across the seam of s_b g_b ⊗ c."""
+    for k in range(layers):
+        for r in range(ny):
+            for d in range(6):
+                k2, r2, o = forward(k, r, d, ny, layers)
+                if k2 < 0 or o == 0:
+                    continue
+                c = nx - 1 if o > 0 else 0
+                s = 1 if o > 0 else -1
+                i = (k * ny + r) * nx + c
+                j = (k2 * ny + r2) * nx + c + o - s * nx
+                at = rest_index(0 if d < 3 else 1, k, r, d % 3, ny, layers, width)
+                r2b = rest[at] if width == 1 else rest[at + 1 + c]
+                ux = pos[j, 0] - pos[i, 0] + s * cellx[0]
+                uy = pos[j, 1] - pos[i, 1] + s * cellx[1]
+                uz = pos[j, 2] - pos[i, 2] + s * cellx[2]
+                g = scale * (ux * ux + uy * uy + uz * uz - r2b)
+                for a in range(3):
+                    for bb in range(3):
+                        w[a, bb] += s * g * (ux, uy, uz)[a] * cellx[bb]
+
+
+@njit(cache=True)
+def unwrap(pos, cellx, nx, ny, layers, out):  # pragma: no cover - numba
+    """Positions moved by whole periods so that each atom is the nearest image of its parent.
+
+    The parents form a tree of bonds that never cross the seam: (k, r, c−1) for
+    c > 0, (k, r−1, 0) for the row starts, (k−1, 0, 0) for the layer starts.
+    """
+    cc = cellx[0] * cellx[0] + cellx[1] * cellx[1] + cellx[2] * cellx[2]
+    for k in range(layers):
+        for r in range(ny):
+            for c in range(nx):
+                n = (k * ny + r) * nx + c
+                if c > 0:
+                    m = n - 1
+                elif r > 0:
+                    m = n - nx
+                elif k > 0:
+                    m = n - nx * ny
+                else:
+                    m = n
+                w = 0.0
+                if m != n:
+                    w = np.round(((pos[n, 0] - out[m, 0]) * cellx[0]
+                                  + (pos[n, 1] - out[m, 1]) * cellx[1]
+                                  + (pos[n, 2] - out[m, 2]) * cellx[2]) / cc)
+                for a in range(3):
+                    out[n, a] = pos[n, a] - w * cellx[a]
 
 
 def energy_forces_numpy(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, K=1.0, a=1.0):
-    """Plain NumPy Eq. `energy2`: (energy, forces_i3, virial_6), the benchmark's baseline."""
+    """Plain NumPy Eq. `energy2`: (energy, forces_i3, virial_6), the reference and baseline.
+
+    Bond vectors u_b = x_j + n_b·c − x_i, then the nearest image along c.
+    """
     u_b3 = pos_i3[j_b] - pos_i3[i_b] + shift_b[:, None] * cellx_3
     cc = np.dot(cellx_3, cellx_3)
     if cc > 0:

@@ -9,10 +9,12 @@ in units of 𝒦a³ when positions are in units of a.
 
 from __future__ import annotations
 
+import os
 from functools import cached_property
 from typing import Any
 
 import numpy as np
+from ase import Atoms
 from ase.calculators.calculator import Calculator, PropertyNotImplementedError, all_changes
 
 from . import _kernels
@@ -21,6 +23,10 @@ from .lattice import Lattice, SheetSpec, build_lattice
 from .metric import from_dict
 
 __all__ = ["LeafCalculator"]
+
+#: threads of the stencil kernel (ASELEAF_THREADS); 1 = serial, which wins on a loaded
+#: machine (benchmarks/bench_kernel.py measures both)
+THREADS = int(os.environ.get("ASELEAF_THREADS", "1"))
 
 
 class LeafCalculator(Calculator):
@@ -61,8 +67,8 @@ class LeafCalculator(Calculator):
     def set(self, **kwargs):
         changed = super().set(**kwargs)
         if changed and {"sheet", "metric"} & set(changed):
-            self.__dict__.pop("lattice", None)
-            self.__dict__.pop("_csr", None)
+            for name in ("lattice", "_scratch", "_rest_max"):
+                self.__dict__.pop(name, None)
         return changed
 
     def todict(self) -> dict[str, Any]:
@@ -71,26 +77,33 @@ class LeafCalculator(Calculator):
 
     @cached_property
     def lattice(self) -> Lattice:
-        """Material positions, bonds and rest lengths (built once)."""
+        """Material positions and rest lengths (built once); bonds by index arithmetic."""
         spec = SheetSpec(**self.parameters["sheet"])
         return build_lattice(spec, from_dict(self.parameters["metric"]))
 
     @cached_property
-    def _csr(self):
-        lat = self.lattice
-        return _kernels.bond_csr(len(lat.material_i3), lat.i_b, lat.j_b, lat.shift_b)
+    def _rest_max(self) -> float:
+        return float(self.lattice.rest.max())
+
+    @cached_property
+    def _scratch(self) -> dict[str, np.ndarray]:
+        """Buffers reused on every call: forces (N, 3) and per-thread rows (O(nx·layers))."""
+        s, nt = self.lattice.spec, max(1, THREADS)
+        n = s.layers * s.ny * s.nx
+        return {"forces": np.empty((n, 3)), "energies": np.empty(0),
+                "buf": np.empty((nt, 3, 3 * s.layers * (s.nx + 2))),
+                "out": np.zeros((nt, 2))}
 
     def max_stretch(self) -> float:
         """Largest |u_b|/r_b over bonds at the last calculation (1 for a sheet at rest)."""
-        if getattr(self, "_d_b", None) is None:
-            return 1.0
-        rest2_b = self.lattice.rest2_b
-        return float(np.sqrt(np.max((self._d_b + rest2_b) / rest2_b)))
+        s2 = getattr(self, "_stretch2", None)
+        return 1.0 if s2 is None else float(np.sqrt(s2))
 
     def calculate(self, atoms=None, properties=("energy",), system_changes=all_changes):
-        super().calculate(atoms, properties, system_changes)
+        if atoms is not None:  # what check_state compares, not a full copy (ASE's default)
+            self.atoms = _state_copy(atoms)
         lat = self.lattice
-        n = len(lat.material_i3)
+        n = lat.spec.layers * lat.spec.ny * lat.spec.nx
         if len(self.atoms) != n:
             raise InputError(f"the calculator's sheet has {n} atoms but the Atoms object has "
                              f"{len(self.atoms)}")
@@ -98,21 +111,78 @@ class LeafCalculator(Calculator):
         cellx_3 = (np.array(self.atoms.cell[0], dtype=np.float64) if self.atoms.pbc[0]
                    else np.zeros(3))
         K, a = self.parameters["K"], self.parameters["sheet"].get("a", 1.0)
-        if getattr(self, "_d_b", None) is None or len(self._d_b) != lat.n_bonds:
-            self._d_b = np.empty(lat.n_bonds)  # per-bond scratch, reused between calls
-        d_b = self._d_b
-        sum_d2, virial_6 = _kernels.bond_pass(pos_i3, cellx_3, lat.i_b, lat.j_b, lat.shift_b,
-                                              lat.rest2_b, d_b)
-        forces_i3 = np.empty((n, 3))
-        energies_i = np.empty(n)
-        _kernels.atom_pass(pos_i3, cellx_3, *self._csr, d_b, forces_i3, energies_i)
+        volume = abs(self.atoms.cell.volume)
+        self._want_stress = getattr(self, "_want_stress", False) or "stress" in properties
+        if "stress" in properties and not volume > 0:
+            raise PropertyNotImplementedError("stress needs a cell with non-zero volume")
+        want_v = self._want_stress and volume > 0
+        sum_d2, virial_6 = self._evaluate(pos_i3, cellx_3, 2 * K / a, K / (4 * a),
+                                          "energies" in properties, want_v)
         energy = K / (2 * a) * sum_d2
         self.results["energy"] = energy
         self.results["free_energy"] = energy
-        self.results["forces"] = forces_i3 * (2 * K / a)
-        self.results["energies"] = energies_i * (K / (4 * a))
-        volume = abs(self.atoms.cell.volume)
-        if volume > 0:
-            self.results["stress"] = virial_6 * (2 * K / a) / volume
-        elif "stress" in properties:
-            raise PropertyNotImplementedError("stress needs a cell with non-zero volume")
+        self.results["forces"] = self._scratch["forces"]
+        if "energies" in properties:
+            self.results["energies"] = self._scratch["energies"]
+        if want_v:
+            self.results["stress"] = virial_6 / volume
+
+    def _evaluate(self, pos_i3, cellx_3, scale, escale, want_e, want_v):
+        """(Σ_b d², Σ_b g_b ⊗ u_b (g_b = scale·d_b u_b) or None), forces (×scale) in the scratch.
+
+        The stencil takes no nearest image, so it is used only while every bond
+        is shorter than half the period (|u|² ≤ max r² · max |u|²/r² < λ²/4);
+        otherwise the positions are unwrapped (e.g. after ``atoms.wrap()``) and,
+        if that is not enough, every bond takes its nearest image (slow). So do
+        per-atom energies (×escale), asked for rarely.
+        """
+        lat, sc = self.lattice, self._scratch
+        s = lat.spec
+        quarter = 0.25 * float(cellx_3 @ cellx_3)
+        if not want_e:
+            for pos in (pos_i3, None):
+                if pos is None:  # wrapped: unwrap once, O(N)
+                    pos = np.empty_like(pos_i3)
+                    _kernels.unwrap(pos_i3, cellx_3, s.nx, s.ny, s.layers, pos)
+                sum_d2, s2 = self._stencil(pos, cellx_3, scale)
+                if not (quarter > 0 and s2 * self._rest_max >= quarter):
+                    self._stretch2 = s2
+                    vir = None
+                    if want_v:
+                        vir = np.empty(6)
+                        _kernels.virial(pos, sc["forces"], cellx_3, s.nx, s.ny, s.layers,
+                                        s.periodic, lat.rest, lat.width, scale, vir)
+                    return sum_d2, vir
+        if want_e and len(sc["energies"]) != len(pos_i3):
+            sc["energies"] = np.empty(len(pos_i3))
+        vir = np.zeros(6 if want_v else 0)
+        sum_d2, self._stretch2 = _kernels.generic(
+            pos_i3, cellx_3, s.nx, s.ny, s.layers, s.periodic, lat.rest, lat.width, scale,
+            escale, sc["forces"], sc["energies"] if want_e else _EMPTY, vir)
+        return sum_d2, (0.5 * scale * vir if want_v else None)
+
+    def _stencil(self, pos_i3, cellx_3, scale):
+        """One pass of the stencil kernel, forces into the scratch: (Σ_b d², max |u|²/r²)."""
+        s, sc = self.lattice.spec, self._scratch
+        out = sc["out"]
+        out[:] = 0.0
+        args = (pos_i3, cellx_3, s.nx, s.ny, s.layers, s.periodic, self.lattice.rest,
+                self.lattice.width, scale, sc["forces"])
+        if len(out) == 1:
+            _kernels.stencil_rows(*args, sc["buf"][0], 0, s.ny, out[0])
+        else:
+            _kernels.stencil_parallel(*args, sc["buf"], out)
+        return 0.5 * out[:, 0].sum(), float(out[:, 1].max())
+
+
+_EMPTY = np.empty(0)
+
+
+def _state_copy(atoms: Atoms) -> Atoms:
+    """A copy of what ASE's ``check_state`` compares: positions, numbers, cell, pbc, moments."""
+    copy = Atoms(numbers=atoms.numbers, positions=atoms.positions, cell=atoms.cell,
+                 pbc=atoms.pbc)
+    for name in ("initial_magmoms", "initial_charges"):
+        if name in atoms.arrays:
+            copy.set_array(name, atoms.arrays[name])
+    return copy

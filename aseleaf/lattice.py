@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from ase import Atoms
 
+from . import _kernels
 from .errors import InputError
 from .metric import Metric, from_dict
 
@@ -105,71 +106,221 @@ def _positive_finite(v: Any) -> bool:
 
 @dataclass
 class Lattice:
-    """Material positions and bonds of a sheet (arrays: ``_i`` per atom, ``_b`` per bond)."""
+    """Material positions and rest lengths of a sheet; bonds by index arithmetic.
+
+    Atoms are ordered layer, row, column, so the bonds are fixed offsets in
+    that grid (:mod:`aseleaf._kernels`) and are not stored. ``rest`` holds the
+    rest lengths² flat: per (layer, row, bond direction) when the metric
+    depends on y alone (``width`` 1), per bond otherwise (``width`` nx + 2: the
+    bond from column c at c + 1, ghost columns for the wrapped neighbours);
+    the in-layer directions first (:attr:`rest_in`), then those to the layer
+    above (:attr:`rest_up`), then ``width`` zeros.
+
+    ``material_i3``, ``layer_i`` and the per-bond arrays ``i_b``, ``j_b``,
+    ``shift_b``, ``rest2_b`` (bonds in atom order, i_b < j_b) are computed
+    on each access in O(N) and not kept: the calculator needs none of them.
+    """
 
     spec: SheetSpec
-    material_i3: np.ndarray   # flat unstretched positions X_i
-    layer_i: np.ndarray       # layer index of each atom
-    i_b: np.ndarray           # int32 first atom
-    j_b: np.ndarray           # int32 second atom
-    shift_b: np.ndarray       # int8 number of material lengths the bond wraps in x
-    rest2_b: np.ndarray = field(repr=False)  # Δ_b·g·Δ_b
+    rest: np.ndarray = field(repr=False)
+    width: int = 1
+
+    @property
+    def by_row(self) -> bool:
+        """Whether the rest lengths are per (layer, row, direction): a metric of y alone."""
+        return self.width == 1
+
+    @property
+    def rest_in(self) -> np.ndarray:
+        """In-layer rest lengths² (layers, ny, 3[, nx + 2]), a view of ``rest``."""
+        s = self.spec
+        n = s.layers * s.ny * 3 * self.width
+        return self.rest[:n].reshape((s.layers, s.ny, 3) + self._tail)
+
+    @property
+    def rest_up(self) -> np.ndarray:
+        """Rest lengths² to the layer above (layers − 1, ny, 3[, nx + 2]), a view of ``rest``."""
+        s = self.spec
+        n0 = s.layers * s.ny * 3 * self.width
+        n1 = n0 + (s.layers - 1) * s.ny * 3 * self.width
+        return self.rest[n0:n1].reshape((s.layers - 1, s.ny, 3) + self._tail)
+
+    @property
+    def _tail(self) -> tuple[int, ...]:
+        return () if self.width == 1 else (self.width,)
+
+    @property
+    def material_i3(self) -> np.ndarray:
+        """Flat unstretched positions X_i (N, 3)."""
+        return material_positions(self.spec)[0]
+
+    @property
+    def layer_i(self) -> np.ndarray:
+        """Layer index of each atom (int16)."""
+        s = self.spec
+        return np.repeat(np.arange(s.layers, dtype=np.int16), s.ny * s.nx)
 
     @property
     def n_bonds(self) -> int:
-        return len(self.i_b)
+        s = self.spec
+        return int(_kernels.bond_count(s.nx, s.ny, s.layers, s.periodic))
+
+    @property
+    def i_b(self) -> np.ndarray:
+        """int32 first atom of each bond."""
+        return _bond_indices(self.spec)[0]
+
+    @property
+    def j_b(self) -> np.ndarray:
+        """int32 second atom of each bond."""
+        return _bond_indices(self.spec)[1]
+
+    @property
+    def shift_b(self) -> np.ndarray:
+        """int8 number of material lengths the bond wraps in x."""
+        return _bond_indices(self.spec)[2]
+
+    @property
+    def rest2_b(self) -> np.ndarray:
+        """Δ_b·g·Δ_b of each bond, in the order of ``i_b``."""
+        s, no = self.spec, np.empty(0, dtype=np.int32)
+        out = np.empty(self.n_bonds)
+        _kernels.fill_bonds(s.nx, s.ny, s.layers, s.periodic, self.rest, self.width, no, no,
+                            np.empty(0, dtype=np.int8), out)
+        return out
 
 
 def material_positions(spec: SheetSpec) -> tuple[np.ndarray, np.ndarray]:
     """Flat material positions X_i (N, 3) and layer indices, ordered layer, row, column."""
-    k, j, i = np.meshgrid(np.arange(spec.layers), np.arange(spec.ny), np.arange(spec.nx),
-                          indexing="ij")
-    k, j, i = k.ravel(), j.ravel(), i.ravel()
-    X = np.empty((len(i), 3))
-    X[:, 0] = i + 0.5 * (j % 2)
-    X[:, 1] = j * ROW + (k % 2) * LAYER_SHIFT
-    X[:, 2] = (k - 0.5 * (spec.layers - 1)) * LAYER_GAP
+    k, j, i = np.arange(spec.layers), np.arange(spec.ny), np.arange(spec.nx)
+    X = np.empty((spec.layers, spec.ny, spec.nx, 3))
+    X[..., 0] = i[None, None, :] + 0.5 * (j % 2)[None, :, None]
+    X[..., 1] = (j * ROW)[None, :, None] + ((k % 2) * LAYER_SHIFT)[:, None, None]
+    X[..., 2] = ((k - 0.5 * (spec.layers - 1)) * LAYER_GAP)[:, None, None]
+    X = X.reshape(-1, 3)
     if spec.origin == "center":
         X[:, 1] -= X[:, 1].mean()
-    return X * spec.a, k.astype(np.int16)
+    X *= spec.a
+    return X, np.repeat(k.astype(np.int16), spec.ny * spec.nx)
+
+
+def _bond_indices(spec: SheetSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i_b, j_b, shift_b) by index arithmetic, in atom order with i_b < j_b."""
+    n = int(_kernels.bond_count(spec.nx, spec.ny, spec.layers, spec.periodic))
+    i_b, j_b = np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32)
+    shift_b = np.empty(n, dtype=np.int8)
+    _kernels.fill_bonds(spec.nx, spec.ny, spec.layers, spec.periodic, np.empty(1), 1, i_b, j_b,
+                        shift_b, np.empty(0))
+    return i_b, j_b, shift_b
 
 
 def material_bonds(spec: SheetSpec, X_i3: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Nearest-neighbour pairs (i_b, j_b, shift_b, Δ_b) of the flat material lattice."""
-    from ase.neighborlist import primitive_neighbor_list
+    """Nearest-neighbour pairs (i_b, j_b, shift_b, Δ_b) of the flat material lattice.
 
-    L = spec.material_length
-    lo = X_i3.min(axis=0) - spec.a
-    span = np.ptp(X_i3, axis=0) + 2 * spec.a
-    cell = np.diag([L if spec.periodic else span[0], span[1], span[2]])
-    pos = X_i3 - np.where(spec.periodic, [0.0, lo[1], lo[2]], lo)
-    i_b, j_b, S_b3 = primitive_neighbor_list(
-        "ijS", [spec.periodic, False, False], cell, pos, 1.2 * spec.a, self_interaction=False)
-    keep = (i_b < j_b) | ((i_b == j_b) & (S_b3[:, 0] > 0))
-    i_b, j_b, shift_b = i_b[keep], j_b[keep], S_b3[keep, 0]
+    Found by index arithmetic on the (layer, row, column) grid in O(N), not by
+    a neighbour search; ``tests/test_bonds.py`` checks them against one.
+    """
+    i_b, j_b, shift_b = _bond_indices(spec)
     delta_b3 = X_i3[j_b] - X_i3[i_b]
-    delta_b3[:, 0] += shift_b * L
-    order = np.lexsort((j_b, i_b))
-    return (i_b[order].astype(np.int32), j_b[order].astype(np.int32),
-            shift_b[order].astype(np.int8), delta_b3[order])
+    delta_b3[:, 0] += shift_b * spec.material_length
+    return i_b, j_b, shift_b, delta_b3
+
+
+def _forward_grid(spec: SheetSpec) -> np.ndarray:
+    """(k2, r2, o) of forward bond d from each row: int array (layers, ny, 6, 3), k2 = −1: none."""
+    out = np.empty((spec.layers, spec.ny, 6, 3), dtype=np.int64)
+    for k in range(spec.layers):
+        for r in range(spec.ny):
+            for d in range(6):
+                out[k, r, d] = _kernels.forward(k, r, d, spec.ny, spec.layers)
+    return out
+
+
+def _depends_on_x(metric: Metric) -> bool:
+    """Whether g may vary with x (False only when that is certain)."""
+    import ast
+
+    from .metric import DiagonalMetric, Expression, Tensor
+
+    def uses_x(text: str) -> bool:
+        return any(isinstance(n, ast.Name) and n.id == "x"
+                   for n in ast.walk(ast.parse(text.strip(), mode="eval")))
+
+    if isinstance(metric, DiagonalMetric):
+        return False
+    if isinstance(metric, Expression):
+        return uses_x(metric.text)
+    if isinstance(metric, Tensor):
+        return any(uses_x(t) for t in metric.texts.values())
+    return True
+
+
+def _bond_geometry(spec: SheetSpec, X_i3: np.ndarray, grid: np.ndarray, k, r, d, cols):
+    """Midpoint x, y, Δ and validity of forward bonds d of rows (k, r) from columns ``cols``.
+
+    k, r, d and cols broadcast together; a column whose partner falls off a
+    free end is marked invalid (and measured to a clamped partner).
+    """
+    nx, ny = spec.nx, spec.ny
+    k2, r2, o = grid[k, r, d, 0], grid[k, r, d, 1], grid[k, r, d, 2]
+    c2 = cols + o
+    if spec.periodic:
+        valid = np.ones(c2.shape, dtype=bool)
+        shift = (c2 >= nx).astype(np.int64) - (c2 < 0)
+    else:
+        valid = (c2 >= 0) & (c2 < nx)
+        shift = np.zeros(c2.shape, dtype=np.int64)
+        c2 = np.clip(c2, 0, nx - 1)
+    i = (k * ny + r) * nx + cols
+    j = (k2 * ny + r2) * nx + c2 - shift * nx
+    delta = X_i3[j] - X_i3[i]
+    delta[..., 0] += shift * spec.material_length
+    mid_x = X_i3[i, 0] + 0.5 * delta[..., 0]
+    if spec.periodic:
+        mid_x %= spec.material_length
+    return mid_x, X_i3[i, 1] + 0.5 * delta[..., 1], delta, valid
+
+
+def _rest_tables(spec: SheetSpec, metric: Metric, X_i3: np.ndarray):
+    """(rest, width) of :class:`Lattice`, the metric checked at atoms and bond midpoints."""
+    L, ny, nx = spec.layers, spec.ny, spec.nx
+    grid = _forward_grid(spec)
+    k, r, d = (a[:, None] for a in np.nonzero(grid[..., 0] >= 0))
+    if not _depends_on_x(metric):  # one rest length per (layer, row, direction)
+        starts = np.arange(L * ny) * nx  # column 0 of each row: the first atom of its y
+        metric.check(X_i3[starts, 0], X_i3[starts, 1])
+        mx, my, delta, _ = _bond_geometry(spec, X_i3, grid, k, r, d, np.ones(1, dtype=np.int64))
+        metric.check(mx, my)
+        rest = np.zeros((L, ny, 6))
+        rest[k[:, 0], r[:, 0], d[:, 0]] = metric.rest_length2(mx[:, 0], my[:, 0], delta[:, 0])
+    else:
+        metric.check(X_i3[:, 0], X_i3[:, 1])
+        rest = np.zeros((L, ny, 6, nx + 2))
+        cols, step = np.arange(nx), max(1, 2**20 // nx)
+        for s in range(0, len(k), step):  # blocks of rows: O(2^20) temporaries
+            kk, rr, dd = k[s:s + step], r[s:s + step], d[s:s + step]
+            mx, my, delta, ok = _bond_geometry(spec, X_i3, grid, kk, rr, dd, cols)
+            metric.check(mx[ok], my[ok])
+            r2 = metric.rest_length2(mx.ravel(), my.ravel(), delta.reshape(-1, 3))
+            rest[kk[:, 0], rr[:, 0], dd[:, 0], 1:nx + 1] = np.where(ok, r2.reshape(mx.shape), 0.0)
+        if spec.periodic:
+            rest[..., 0], rest[..., nx + 1] = rest[..., nx], rest[..., 1]
+    width = 1 if rest.ndim == 3 else nx + 2
+    return np.concatenate([rest[:, :, :3].ravel(), rest[:L - 1, :, 3:].ravel(),
+                           np.zeros(width)]), width
 
 
 def build_lattice(spec: SheetSpec, metric: Metric | dict) -> Lattice:
-    """Bonds and rest lengths Δ·g·Δ of ``spec`` under ``metric`` (Eq. `energy2`).
+    """Rest lengths Δ·g·Δ of the bonds of ``spec`` under ``metric`` (Eq. `energy2`).
 
     The metric is checked finite and positive definite at every atom and every
-    bond midpoint; a failure names the material row y where it fails.
+    bond midpoint (once per row for a metric of y alone); a failure names the
+    material row y where it fails.
     """
     metric = from_dict(metric)
-    X_i3, layer_i = material_positions(spec)
-    i_b, j_b, shift_b, delta_b3 = material_bonds(spec, X_i3)
-    mid_b3 = X_i3[i_b] + 0.5 * delta_b3
-    if spec.periodic:
-        mid_b3[:, 0] %= spec.material_length
-    metric.check(X_i3[:, 0], X_i3[:, 1])
-    metric.check(mid_b3[:, 0], mid_b3[:, 1])
-    rest2_b = metric.rest_length2(mid_b3[:, 0], mid_b3[:, 1], delta_b3)
-    return Lattice(spec, X_i3, layer_i, i_b, j_b, shift_b, np.ascontiguousarray(rest2_b))
+    X_i3, _ = material_positions(spec)
+    rest, width = _rest_tables(spec, metric, X_i3)
+    return Lattice(spec, rest, width)
 
 
 def flat_positions(spec: SheetSpec, material_i3: np.ndarray, noise: float = 1e-3,

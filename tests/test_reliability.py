@@ -80,7 +80,7 @@ def _inject(atoms, after, fault):
 @pytest.mark.parametrize("fault, match", [
     (lambda c: c.results["forces"].__setitem__((0, 0), np.nan), "non-finite energy or forces"),
     (lambda c: c.results.__setitem__("energy", 1e12), "energy rose from"),
-    (lambda c: c._d_b.__setitem__(0, 1e4 * c.lattice.rest2_b[0]), "stretched .* rest length"),
+    (lambda c: setattr(c, "_stretch2", 1e4), "stretched .* rest length"),  # max_stretch() 100
 ])
 def test_guard_rails_stop_and_keep_the_last_good_state(tmp_path, fault, match):
     at = _strip()

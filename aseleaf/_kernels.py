@@ -270,15 +270,13 @@ def _float(typingctx, b):  # pragma: no cover - numba typing
 
 @njit(fastmath=FASTMATH, error_model="numpy", cache=True)
 def _by_row(S, bx, by, bz, m, xn, yn, zn, r2, inv):  # pragma: no cover - numba
-    """One bond end, rest length of the row: S = (Σ d u_x, Σ d u_y, Σ d u_z, Σ d², max bits)."""
+    """One bond end, rest length of the row: (S + (d u, d²), |u|², |u|²/r²), S = (Σ d u, Σ d²)."""
     ux = bx[m] - xn
     uy = by[m] - yn
     uz = bz[m] - zn
     uu = ux * ux + uy * uy + uz * uz
     d = uu - r2
-    b = _bits(uu * inv)
-    return (S[0] + d * ux, S[1] + d * uy, S[2] + d * uz, S[3] + d * d,
-            b if b > S[4] else S[4])  # a select: LLVM vectorises this max, not max()
+    return (S[0] + d * ux, S[1] + d * uy, S[2] + d * uz, S[3] + d * d), uu, uu * inv
 
 
 @njit(fastmath=FASTMATH, error_model="numpy", cache=True)
@@ -290,19 +288,35 @@ def _by_bond(S, bx, by, bz, m, xn, yn, zn, rest, q):  # pragma: no cover - numba
     uu = ux * ux + uy * uy + uz * uz
     r2 = rest[q]
     d = uu - r2
-    b = _bits(uu / (r2 + 1e-300))
-    return (S[0] + d * ux, S[1] + d * uy, S[2] + d * uz, S[3] + d * d,
-            b if b > S[4] else S[4])
+    return (S[0] + d * ux, S[1] + d * uy, S[2] + d * uz, S[3] + d * d), uu, uu / (r2 + 1e-300)
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _mx(a, b):  # pragma: no cover - numba
+    return a if a > b else b  # one vmaxpd (x86 max has exactly this meaning)
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _max9(a0, a1, a2, a3, a4, a5, a6, a7, a8):  # pragma: no cover - numba
+    """The bits of the largest of nine values ≥ 0, as a tree (short dependency chains)."""
+    return _bits(_mx(_mx(_mx(a0, a1), _mx(a2, a3)), _mx(_mx(a4, a5), _mx(_mx(a6, a7), a8))))
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", cache=True)
+def _keep_max(m, b):  # pragma: no cover - numba
+    """The running max over bits: an integer select, which LLVM vectorises (not max())."""
+    return b if b > m else m
 
 
 @njit(fastmath=FASTMATH, error_model="numpy", cache=True)
 def _cols9_row(b, own, ST, RS, IR, F, scale, c0, c1):  # pragma: no cover - numba
-    """Columns c0…c1−1 of one row, 9 neighbours, rest lengths of the row: (max |u|²/r², Σ d²).
+    """Columns c0…c1−1 of one row, 9 neighbours, rest lengths of the row.
 
     Atom c of the row is at b[:, own + c], its neighbour t at b[:, ST[t] + c]
     (b: the rolling buffer, x, y, z apart); its force, ×scale, goes to
     F[3c…3c+2] (F: the row's forces, flat: one store stream keeps LLVM's alias
-    checks few enough for it to vectorise the loop). Rest lengths RS[t], 1/r² IR[t].
+    checks few enough for it to vectorise the loop). Rest lengths RS[t], 1/r²
+    IR[t]. Returns (max |u|²/r², max |u|², Σ d²).
     """
     bx, by, bz = b[0], b[1], b[2]
     o = uint64(own)
@@ -311,26 +325,27 @@ def _cols9_row(b, own, ST, RS, IR, F, scale, c0, c1):  # pragma: no cover - numb
                                           uint64(ST[6]), uint64(ST[7]), uint64(ST[8]))
     R0, R1, R2, R3, R4, R5, R6, R7, R8 = RS
     I0, I1, I2, I3, I4, I5, I6, I7, I8 = IR
-    smax, e = 0, 0.0
+    smax, umax, e = 0, 0, 0.0
     for c in range(uint64(c0), uint64(c1)):
         xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
-        S = (0.0, 0.0, 0.0, 0.0, smax)
-        S = _by_row(S, bx, by, bz, s0 + c, xn, yn, zn, R0, I0)
-        S = _by_row(S, bx, by, bz, s1 + c, xn, yn, zn, R1, I1)
-        S = _by_row(S, bx, by, bz, s2 + c, xn, yn, zn, R2, I2)
-        S = _by_row(S, bx, by, bz, s3 + c, xn, yn, zn, R3, I3)
-        S = _by_row(S, bx, by, bz, s4 + c, xn, yn, zn, R4, I4)
-        S = _by_row(S, bx, by, bz, s5 + c, xn, yn, zn, R5, I5)
-        S = _by_row(S, bx, by, bz, s6 + c, xn, yn, zn, R6, I6)
-        S = _by_row(S, bx, by, bz, s7 + c, xn, yn, zn, R7, I7)
-        S = _by_row(S, bx, by, bz, s8 + c, xn, yn, zn, R8, I8)
+        S = (0.0, 0.0, 0.0, 0.0)
+        S, u0, t0 = _by_row(S, bx, by, bz, s0 + c, xn, yn, zn, R0, I0)
+        S, u1, t1 = _by_row(S, bx, by, bz, s1 + c, xn, yn, zn, R1, I1)
+        S, u2, t2 = _by_row(S, bx, by, bz, s2 + c, xn, yn, zn, R2, I2)
+        S, u3, t3 = _by_row(S, bx, by, bz, s3 + c, xn, yn, zn, R3, I3)
+        S, u4, t4 = _by_row(S, bx, by, bz, s4 + c, xn, yn, zn, R4, I4)
+        S, u5, t5 = _by_row(S, bx, by, bz, s5 + c, xn, yn, zn, R5, I5)
+        S, u6, t6 = _by_row(S, bx, by, bz, s6 + c, xn, yn, zn, R6, I6)
+        S, u7, t7 = _by_row(S, bx, by, bz, s7 + c, xn, yn, zn, R7, I7)
+        S, u8, t8 = _by_row(S, bx, by, bz, s8 + c, xn, yn, zn, R8, I8)
         k = uint64(3) * c
         F[k] = scale * S[0]
         F[k + uint64(1)] = scale * S[1]
         F[k + uint64(2)] = scale * S[2]
         e += S[3]
-        smax = S[4]
-    return _float(smax), e
+        umax = _keep_max(umax, _max9(u0, u1, u2, u3, u4, u5, u6, u7, u8))
+        smax = _keep_max(smax, _max9(t0, t1, t2, t3, t4, t5, t6, t7, t8))
+    return _float(smax), _float(umax), e
 
 
 @njit(fastmath=FASTMATH, error_model="numpy", cache=True)
@@ -344,26 +359,27 @@ def _cols9_bond(b, own, ST, rest, RQ, F, scale, c0, c1):  # pragma: no cover - n
     q0, q1, q2, q3, q4, q5, q6, q7, q8 = (uint64(RQ[0]), uint64(RQ[1]), uint64(RQ[2]),
                                           uint64(RQ[3]), uint64(RQ[4]), uint64(RQ[5]),
                                           uint64(RQ[6]), uint64(RQ[7]), uint64(RQ[8]))
-    smax, e = 0, 0.0
+    smax, umax, e = 0, 0, 0.0
     for c in range(uint64(c0), uint64(c1)):
         xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
-        S = (0.0, 0.0, 0.0, 0.0, smax)
-        S = _by_bond(S, bx, by, bz, s0 + c, xn, yn, zn, rest, q0 + c)
-        S = _by_bond(S, bx, by, bz, s1 + c, xn, yn, zn, rest, q1 + c)
-        S = _by_bond(S, bx, by, bz, s2 + c, xn, yn, zn, rest, q2 + c)
-        S = _by_bond(S, bx, by, bz, s3 + c, xn, yn, zn, rest, q3 + c)
-        S = _by_bond(S, bx, by, bz, s4 + c, xn, yn, zn, rest, q4 + c)
-        S = _by_bond(S, bx, by, bz, s5 + c, xn, yn, zn, rest, q5 + c)
-        S = _by_bond(S, bx, by, bz, s6 + c, xn, yn, zn, rest, q6 + c)
-        S = _by_bond(S, bx, by, bz, s7 + c, xn, yn, zn, rest, q7 + c)
-        S = _by_bond(S, bx, by, bz, s8 + c, xn, yn, zn, rest, q8 + c)
+        S = (0.0, 0.0, 0.0, 0.0)
+        S, u0, t0 = _by_bond(S, bx, by, bz, s0 + c, xn, yn, zn, rest, q0 + c)
+        S, u1, t1 = _by_bond(S, bx, by, bz, s1 + c, xn, yn, zn, rest, q1 + c)
+        S, u2, t2 = _by_bond(S, bx, by, bz, s2 + c, xn, yn, zn, rest, q2 + c)
+        S, u3, t3 = _by_bond(S, bx, by, bz, s3 + c, xn, yn, zn, rest, q3 + c)
+        S, u4, t4 = _by_bond(S, bx, by, bz, s4 + c, xn, yn, zn, rest, q4 + c)
+        S, u5, t5 = _by_bond(S, bx, by, bz, s5 + c, xn, yn, zn, rest, q5 + c)
+        S, u6, t6 = _by_bond(S, bx, by, bz, s6 + c, xn, yn, zn, rest, q6 + c)
+        S, u7, t7 = _by_bond(S, bx, by, bz, s7 + c, xn, yn, zn, rest, q7 + c)
+        S, u8, t8 = _by_bond(S, bx, by, bz, s8 + c, xn, yn, zn, rest, q8 + c)
         k = uint64(3) * c
         F[k] = scale * S[0]
         F[k + uint64(1)] = scale * S[1]
         F[k + uint64(2)] = scale * S[2]
         e += S[3]
-        smax = S[4]
-    return _float(smax), e
+        umax = _keep_max(umax, _max9(u0, u1, u2, u3, u4, u5, u6, u7, u8))
+        smax = _keep_max(smax, _max9(t0, t1, t2, t3, t4, t5, t6, t7, t8))
+    return _float(smax), _float(umax), e
 
 
 @njit(fastmath=FASTMATH, error_model="numpy", cache=True)
@@ -374,20 +390,21 @@ def _cols3_row(b, own, ST, RS, IR, F, scale, c0, c1):  # pragma: no cover - numb
     s0, s1, s2 = uint64(ST[0]), uint64(ST[1]), uint64(ST[2])
     R0, R1, R2 = RS
     I0, I1, I2 = IR
-    smax, e = 0, 0.0
+    smax, umax, e = 0, 0, 0.0
     for c in range(uint64(c0), uint64(c1)):
         xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
-        S = (0.0, 0.0, 0.0, 0.0, smax)
-        S = _by_row(S, bx, by, bz, s0 + c, xn, yn, zn, R0, I0)
-        S = _by_row(S, bx, by, bz, s1 + c, xn, yn, zn, R1, I1)
-        S = _by_row(S, bx, by, bz, s2 + c, xn, yn, zn, R2, I2)
+        S = (0.0, 0.0, 0.0, 0.0)
+        S, u0, t0 = _by_row(S, bx, by, bz, s0 + c, xn, yn, zn, R0, I0)
+        S, u1, t1 = _by_row(S, bx, by, bz, s1 + c, xn, yn, zn, R1, I1)
+        S, u2, t2 = _by_row(S, bx, by, bz, s2 + c, xn, yn, zn, R2, I2)
         k = uint64(3) * c
         F[k] += scale * S[0]
         F[k + uint64(1)] += scale * S[1]
         F[k + uint64(2)] += scale * S[2]
         e += S[3]
-        smax = S[4]
-    return _float(smax), e
+        umax = _keep_max(umax, _bits(_mx(_mx(u0, u1), u2)))
+        smax = _keep_max(smax, _bits(_mx(_mx(t0, t1), t2)))
+    return _float(smax), _float(umax), e
 
 
 @njit(fastmath=FASTMATH, error_model="numpy", cache=True)
@@ -397,20 +414,21 @@ def _cols3_bond(b, own, ST, rest, RQ, F, scale, c0, c1):  # pragma: no cover - n
     o = uint64(own)
     s0, s1, s2 = uint64(ST[0]), uint64(ST[1]), uint64(ST[2])
     q0, q1, q2 = uint64(RQ[0]), uint64(RQ[1]), uint64(RQ[2])
-    smax, e = 0, 0.0
+    smax, umax, e = 0, 0, 0.0
     for c in range(uint64(c0), uint64(c1)):
         xn, yn, zn = bx[o + c], by[o + c], bz[o + c]
-        S = (0.0, 0.0, 0.0, 0.0, smax)
-        S = _by_bond(S, bx, by, bz, s0 + c, xn, yn, zn, rest, q0 + c)
-        S = _by_bond(S, bx, by, bz, s1 + c, xn, yn, zn, rest, q1 + c)
-        S = _by_bond(S, bx, by, bz, s2 + c, xn, yn, zn, rest, q2 + c)
+        S = (0.0, 0.0, 0.0, 0.0)
+        S, u0, t0 = _by_bond(S, bx, by, bz, s0 + c, xn, yn, zn, rest, q0 + c)
+        S, u1, t1 = _by_bond(S, bx, by, bz, s1 + c, xn, yn, zn, rest, q1 + c)
+        S, u2, t2 = _by_bond(S, bx, by, bz, s2 + c, xn, yn, zn, rest, q2 + c)
         k = uint64(3) * c
         F[k] += scale * S[0]
         F[k + uint64(1)] += scale * S[1]
         F[k + uint64(2)] += scale * S[2]
         e += S[3]
-        smax = S[4]
-    return _float(smax), e
+        umax = _keep_max(umax, _bits(_mx(_mx(u0, u1), u2)))
+        smax = _keep_max(smax, _bits(_mx(_mx(t0, t1), t2)))
+    return _float(smax), _float(umax), e
 
 
 @njit(cache=True)
@@ -460,27 +478,31 @@ def _row_setup(k, r, nx, ny, layers, rest, width, st, rs, ir):  # pragma: no cov
 @njit(cache=True)
 def _row(buf, rest, width, k, r, nx, ny, layers, F, scale, c0, c1, st, rs,
          ir):  # pragma: no cover - numba
-    """The stencil over columns c0…c1−1 of row (k, r), forces into F: (max |u|²/r², Σ d²)."""
+    """The stencil over columns c0…c1−1 of row (k, r), forces into F.
+
+    Returns (max |u|²/r², max |u|², Σ d² over the bond ends).
+    """
     own = _row_setup(k, r, nx, ny, layers, rest, width, st, rs, ir)
     u = 6 if k + 1 < layers else 9  # the layer above or, for the top layer, the one below
     S9 = (st[0], st[1], st[2], st[3], st[4], st[5], st[u], st[u + 1], st[u + 2])
     if width > 1:
         R9 = (rs[0], rs[1], rs[2], rs[3], rs[4], rs[5], rs[u], rs[u + 1], rs[u + 2])
-        s2, e = _cols9_bond(buf, own, S9, rest, R9, F, scale, c0, c1)
+        s2, u2, e = _cols9_bond(buf, own, S9, rest, R9, F, scale, c0, c1)
     else:
         V9 = (rest[rs[0]], rest[rs[1]], rest[rs[2]], rest[rs[3]], rest[rs[4]], rest[rs[5]],
               rest[rs[u]], rest[rs[u + 1]], rest[rs[u + 2]])
         I9 = (ir[0], ir[1], ir[2], ir[3], ir[4], ir[5], ir[u], ir[u + 1], ir[u + 2])
-        s2, e = _cols9_row(buf, own, S9, V9, I9, F, scale, c0, c1)
+        s2, u2, e = _cols9_row(buf, own, S9, V9, I9, F, scale, c0, c1)
     if 0 < k < layers - 1:  # a middle layer: the layer below too
         S3 = (st[9], st[10], st[11])
         if width > 1:
-            t2, f = _cols3_bond(buf, own, S3, rest, (rs[9], rs[10], rs[11]), F, scale, c0, c1)
+            t2, v2, f = _cols3_bond(buf, own, S3, rest, (rs[9], rs[10], rs[11]), F, scale, c0,
+                                    c1)
         else:
-            t2, f = _cols3_row(buf, own, S3, (rest[rs[9]], rest[rs[10]], rest[rs[11]]),
-                               (ir[9], ir[10], ir[11]), F, scale, c0, c1)
-        s2, e = max(s2, t2), e + f
-    return s2, e
+            t2, v2, f = _cols3_row(buf, own, S3, (rest[rs[9]], rest[rs[10]], rest[rs[11]]),
+                                   (ir[9], ir[10], ir[11]), F, scale, c0, c1)
+        s2, u2, e = max(s2, t2), max(u2, v2), e + f
+    return s2, u2, e
 
 
 @njit(cache=True)
@@ -489,8 +511,10 @@ def stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, force
     """Rows r0…r1−1 of every layer: forces ×scale.
 
     out[0] += Σ d² over the bond ends of these atoms (2× their share of Σ_b d²),
-    out[1] = max(out[1], max |u|²/r²). No nearest image: valid while every
-    |u| < |cell[0]|/2. Free ends (columns 0 and nx − 1) go by :func:`_atom`.
+    out[1] = max(out[1], max |u|²/r²), out[2] = max(out[2], max |u|² of the
+    columns 1…nx−2). No nearest image: valid while every |u| < |cell[0]|/2,
+    which out[2] < |cell[0]|²/4 shows (every atom has a bond to one of those
+    columns). Free ends (columns 0 and nx − 1) go by :func:`_atom`.
     """
     c0, c1 = (0, nx) if periodic else (1, nx - 1)
     st = np.empty(12, dtype=np.int64)
@@ -501,15 +525,15 @@ def stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, force
     if r0 > 0:
         _load_row(pos, cellx, nx, ny, layers, periodic, r0 - 1, buf)
     _load_row(pos, cellx, nx, ny, layers, periodic, r0, buf)
-    total, smax = 0.0, 0.0
+    total, smax, umax = 0.0, 0.0, 0.0
     for r in range(r0, r1):
         if r + 1 < ny:
             _load_row(pos, cellx, nx, ny, layers, periodic, r + 1, buf)
         for k in range(layers):
             n0 = (k * ny + r) * nx
-            s2, e = _row(buf, rest, width, k, r, nx, ny, layers, flat[3 * n0:3 * (n0 + nx)],
-                         scale, c0, c1, st, rs, ir)
-            smax, total = max(smax, s2), total + e
+            s2, u2, e = _row(buf, rest, width, k, r, nx, ny, layers, flat[3 * n0:3 * (n0 + nx)],
+                             scale, c0, c1, st, rs, ir)
+            smax, umax, total = max(smax, s2), max(umax, u2), total + e
             if not periodic:
                 for c in (0, nx - 1):
                     fx, fy, fz, ee, s2 = _atom(pos, cellx, nx, ny, layers, periodic, rest, width,
@@ -520,6 +544,7 @@ def stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, force
                     smax, total = max(smax, s2), total + ee
     out[0] += total
     out[1] = max(out[1], smax)
+    out[2] = max(out[2], umax)
 
 
 @njit(parallel=True, cache=True)

@@ -67,7 +67,7 @@ class LeafCalculator(Calculator):
     def set(self, **kwargs):
         changed = super().set(**kwargs)
         if changed and {"sheet", "metric"} & set(changed):
-            for name in ("lattice", "_scratch", "_rest_max"):
+            for name in ("lattice", "_scratch"):
                 self.__dict__.pop(name, None)
         return changed
 
@@ -82,17 +82,13 @@ class LeafCalculator(Calculator):
         return build_lattice(spec, from_dict(self.parameters["metric"]))
 
     @cached_property
-    def _rest_max(self) -> float:
-        return float(self.lattice.rest.max())
-
-    @cached_property
     def _scratch(self) -> dict[str, np.ndarray]:
         """Buffers reused on every call: forces (N, 3) and per-thread rows (O(nx·layers))."""
         s, nt = self.lattice.spec, max(1, THREADS)
         n = s.layers * s.ny * s.nx
         return {"forces": np.empty((n, 3)), "energies": np.empty(0),
                 "buf": np.empty((nt, 3, 3 * s.layers * (s.nx + 2))),
-                "out": np.zeros((nt, 2))}
+                "out": np.zeros((nt, 3))}
 
     def max_stretch(self) -> float:
         """Largest |u_b|/r_b over bonds at the last calculation (1 for a sheet at rest)."""
@@ -131,7 +127,7 @@ class LeafCalculator(Calculator):
         """(Σ_b d², Σ_b g_b ⊗ u_b (g_b = scale·d_b u_b) or None), forces (×scale) in the scratch.
 
         The stencil takes no nearest image, so it is used only while every bond
-        is shorter than half the period (|u|² ≤ max r² · max |u|²/r² < λ²/4);
+        is shorter than half the period (max |u|² < λ²/4, which it measures);
         otherwise the positions are unwrapped (e.g. after ``atoms.wrap()``) and,
         if that is not enough, every bond takes its nearest image (slow). So do
         per-atom energies (×escale), asked for rarely.
@@ -144,8 +140,8 @@ class LeafCalculator(Calculator):
                 if pos is None:  # wrapped: unwrap once, O(N)
                     pos = np.empty_like(pos_i3)
                     _kernels.unwrap(pos_i3, cellx_3, s.nx, s.ny, s.layers, pos)
-                sum_d2, s2 = self._stencil(pos, cellx_3, scale)
-                if not (quarter > 0 and s2 * self._rest_max >= quarter):
+                sum_d2, s2, u2 = self._stencil(pos, cellx_3, scale)
+                if not (quarter > 0 and u2 >= quarter):
                     self._stretch2 = s2
                     vir = None
                     if want_v:
@@ -162,7 +158,7 @@ class LeafCalculator(Calculator):
         return sum_d2, (0.5 * scale * vir if want_v else None)
 
     def _stencil(self, pos_i3, cellx_3, scale):
-        """One pass of the stencil kernel, forces into the scratch: (Σ_b d², max |u|²/r²)."""
+        """One pass of the stencil, forces into the scratch: (Σ_b d², max |u|²/r², max |u|²)."""
         s, sc = self.lattice.spec, self._scratch
         out = sc["out"]
         out[:] = 0.0
@@ -172,7 +168,7 @@ class LeafCalculator(Calculator):
             _kernels.stencil_rows(*args, sc["buf"][0], 0, s.ny, out[0])
         else:
             _kernels.stencil_parallel(*args, sc["buf"], out)
-        return 0.5 * out[:, 0].sum(), float(out[:, 1].max())
+        return 0.5 * out[:, 0].sum(), float(out[:, 1].max()), float(out[:, 2].max())
 
 
 _EMPTY = np.empty(0)

@@ -645,6 +645,16 @@ def unwrap(pos, cellx, nx, ny, layers, out):  # pragma: no cover - numba
                     out[n, a] = pos[n, a] - w * cellx[a]
 
 
+@njit(cache=True)
+def close(a, b, tol):  # pragma: no cover - numba
+    """np.allclose(a, b, rtol=0, atol=tol) for 1-D float arrays: each equal or |a − b| ≤ tol."""
+    for i in range(len(a)):
+        x, y = a[i], b[i]
+        if not (x == y or abs(x - y) <= tol):
+            return False
+    return True
+
+
 def energy_forces_numpy(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, K=1.0, a=1.0):
     """Plain NumPy Eq. `energy2`: (energy, forces_i3, virial_6), the reference and baseline.
 

@@ -15,7 +15,12 @@ from typing import Any
 
 import numpy as np
 from ase import Atoms
-from ase.calculators.calculator import Calculator, PropertyNotImplementedError, all_changes
+from ase.calculators.calculator import (
+    Calculator,
+    PropertyNotImplementedError,
+    all_changes,
+    compare_atoms,
+)
 
 from . import _kernels
 from .errors import InputError
@@ -89,6 +94,28 @@ class LeafCalculator(Calculator):
         return {"forces": np.empty((n, 3)), "energies": np.empty(0),
                 "buf": np.empty((nt, 3, 3 * s.layers * (s.nx + 2))),
                 "out": np.zeros((nt, 3))}
+
+    def check_state(self, atoms, tol=1e-15):
+        """ASE's check (:func:`~ase.calculators.calculator.compare_atoms`), positions compiled.
+
+        ``np.allclose`` on the (N, 3) positions cost several times the kernel
+        each step; here they are equal (``np.array_equal``) or pass
+        :func:`aseleaf._kernels.close`, the same test as ASE's, |a − b| ≤ tol
+        elementwise, which stops at the first atom that moved.
+        """
+        if self.atoms is None:
+            return all_changes[:]
+        ignored = set(self.ignored_changes)
+        changes = compare_atoms(self.atoms, atoms, tol=tol,
+                                excluded_properties=ignored | {"positions", "numbers"})
+        for name in ("positions", "numbers"):
+            if name in ignored:
+                continue
+            a, b = self.atoms.arrays[name], atoms.arrays[name]
+            if a.shape != b.shape or not (np.array_equal(a, b) or name == "positions" and
+                                          _kernels.close(a.reshape(-1), b.reshape(-1), tol)):
+                changes.append(name)
+        return changes
 
     def max_stretch(self) -> float:
         """Largest |u_b|/r_b over bonds at the last calculation (1 for a sheet at rest)."""

@@ -83,23 +83,21 @@ def copy_minimal(pos, forces, rest, rest_out):
     np.copyto(rest_out, rest)
 
 
-def best(f, *args, min_time=0.3, repeat=5):
-    """The fastest of ``repeat`` rounds, each ≥ min_time s of back-to-back calls (s per call)."""
+def best(f, *args, budget=2.0, calls=400):
+    """The fastest single call of f (s) in up to ``calls`` calls or ``budget`` s.
+
+    On a shared machine the fastest call is the one nothing else preempted, so
+    the minimum, not the mean, is what compares kernels run minutes apart.
+    """
     f(*args)
-    n, t = 1, 0.0
-    while t < min_time / 4:  # calls per round
+    out, t_end = math.inf, time.perf_counter() + budget
+    for _ in range(calls):
         t0 = time.perf_counter()
-        for _ in range(n):
-            f(*args)
-        t = time.perf_counter() - t0
-        n *= 2
-    n = max(1, int(n * min_time / max(t, 1e-9) / 2))
-    out = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            f(*args)
-        out = min(out, (time.perf_counter() - t0) / n)
+        f(*args)
+        t1 = time.perf_counter()
+        out = min(out, t1 - t0)
+        if t1 > t_end:
+            break
     return out
 
 
@@ -181,7 +179,7 @@ def ratios(busy: bool) -> list[str]:
             before = load_average()
             t = {name: best(getattr(kr, name)) for name in
                  ("kernel", "kernel2", "calculator", "plain", "copy")}
-            t["numpy"] = best(kr.numpy, min_time=1.0, repeat=3)
+            t["numpy"] = best(kr.numpy, budget=6.0, calls=30)
             after = load_average()
         finally:
             if spinner is not None:
@@ -252,9 +250,9 @@ def one(n_atoms: int) -> dict:
     pos_bytes = _nbytes(at.arrays, at.calc, at.calc.atoms.arrays, at.calc.lattice,
                         at.calc.results)
     t_eval = best(lambda: (at.positions.__setitem__((0, 2), at.positions[0, 2] + 1e-12),
-                           at.get_forces()), min_time=0.5, repeat=3)
+                           at.get_forces()), budget=3.0, calls=50)
     kr = Kernels(at)
-    t_kernel = best(kr.kernel, min_time=0.5, repeat=3)
+    t_kernel = best(kr.kernel, budget=3.0, calls=200)
     return {"atoms": len(at), "nx": nx, "ny": ny, "bonds": n_bonds,
             "build_s": t_sheet + t_bonds, "sheet_s": t_sheet, "bonds_s": t_bonds,
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,

@@ -41,6 +41,8 @@ OPTIMIZERS: dict[str, OptimizerEntry] = {
     "PreconLBFGS": OptimizerEntry("ase.optimize.precon", "PreconLBFGS",
                                   variable_cell_keyword="variable_cell"),
     "BFGS": OptimizerEntry("ase.optimize", "BFGS", max_atoms=BFGS_MAX_ATOMS),
+    # SciPy's L-BFGS-B driven from ASE's step loop (aseleaf.optimize)
+    "LBFGSB": OptimizerEntry("aseleaf.optimize", "LBFGSB"),
 }
 
 

@@ -29,9 +29,10 @@ calculator call:
 from __future__ import annotations
 
 import numpy as np
-from ase.optimize.optimize import Optimizer
+from ase.optimize.optimize import DEFAULT_MAX_STEPS, Optimizer
+from numba import njit
 
-__all__ = ["LBFGSB"]
+__all__ = ["OneCallOptimizer", "LBFGSB", "LeafLBFGS"]
 
 # setulb's task codes (scipy/optimize/__lbfgsb.c)
 _START, _NEW_X, _FG, _CONVERGENCE = 0, 1, 3, 4
@@ -43,7 +44,47 @@ def _setulb():
     return _lbfgsb.setulb
 
 
-class LBFGSB(Optimizer):
+class OneCallOptimizer(Optimizer):
+    """An ASE Optimizer whose step loop asks for the energy and forces once per step.
+
+    ASE's ``Dynamics.irun`` fetches the gradient three times a step (log,
+    step, convergence), each a state check of the calculator; here it is
+    fetched once and handed to ``step(gradient)``. Logging, observers,
+    ``trajectory=``, ``fmax`` and ``steps`` behave as in ASE.
+    """
+
+    def irun(self, fmax: float = 0.05, steps: int = DEFAULT_MAX_STEPS):
+        """ASE's step loop (``Dynamics.irun``), asking the calculator once per step, not thrice."""
+        self.fmax = fmax
+        self.max_steps = self.nsteps + steps
+        gradient = self.optimizable.get_gradient()
+        if self.nsteps == 0:
+            self.log(gradient)
+            if self.trajectory is None or self._traj_is_empty():
+                self.call_observers()
+        converged = self.gradient_converged(gradient)
+        yield converged
+        while not converged and self.nsteps < self.max_steps:
+            self.step(gradient)
+            self.nsteps += 1
+            gradient = self.optimizable.get_gradient()
+            self.log(gradient)
+            self.call_observers()
+            converged = self.gradient_converged(gradient)
+            yield converged
+
+    def run(self, fmax: float = 0.05, steps: int = DEFAULT_MAX_STEPS) -> bool:
+        converged = False
+        for c in self.irun(fmax=fmax, steps=steps):
+            converged = c
+        return converged
+
+    def log(self, gradient) -> None:
+        if self.logfile is not None:  # ASE's log computes fmax and E even without a file
+            Optimizer.log(self, gradient)
+
+
+class LBFGSB(OneCallOptimizer):
     """L-BFGS-B (SciPy's ``setulb``) as an ASE optimizer; see the module docstring.
 
     Parameters
@@ -132,3 +173,193 @@ class LBFGSB(Optimizer):
             self.restarts += 1
             self._start()
         # three fresh starts in one step made no move: stay put (ASE's fmax decides the rest)
+
+
+# ---------------------------------------------------------------------------
+# LeafLBFGS: the two-loop recursion on preallocated history, in Numba
+
+@njit(cache=True)
+def _two_loop(g_n, s_mn, y_mn, rho_m, alpha_m, k, head, gamma, d_n):  # pragma: no cover
+    """d = −H g by the two-loop recursion over the k newest pairs (ring ending at head−1)."""
+    m, n = s_mn.shape
+    for t in range(n):
+        d_n[t] = -g_n[t]
+    for c in range(k):                      # newest to oldest
+        i = (head - 1 - c) % m
+        a = 0.0
+        for t in range(n):
+            a += s_mn[i, t] * d_n[t]
+        a *= rho_m[i]
+        alpha_m[i] = a
+        for t in range(n):
+            d_n[t] -= a * y_mn[i, t]
+    for t in range(n):
+        d_n[t] *= gamma
+    for c in range(k - 1, -1, -1):          # oldest to newest
+        i = (head - 1 - c) % m
+        b = 0.0
+        for t in range(n):
+            b += y_mn[i, t] * d_n[t]
+        b = alpha_m[i] - rho_m[i] * b
+        for t in range(n):
+            d_n[t] += b * s_mn[i, t]
+
+
+@njit(cache=True)
+def _push_pair(x_n, x0_n, g_n, g0_n, s_n, y_n):  # pragma: no cover
+    """s = x − x0, y = g − g0 into the ring's rows; returns (s·y, y·y)."""
+    sy = yy = 0.0
+    for t in range(len(x_n)):
+        s = x_n[t] - x0_n[t]
+        y = g_n[t] - g0_n[t]
+        s_n[t] = s
+        y_n[t] = y
+        sy += s * y
+        yy += y * y
+    return sy, yy
+
+
+@njit(cache=True)
+def _trial(x0_n, d_n, stp, x_n):  # pragma: no cover
+    """x = x0 + stp·d."""
+    for t in range(len(x_n)):
+        x_n[t] = x0_n[t] + stp * d_n[t]
+
+
+class LeafLBFGS(OneCallOptimizer):
+    """L-BFGS with the two-loop recursion on preallocated history and a backtracking line search.
+
+    Each ASE step is one energy and force call at a trial point
+    x = x₀ + α d, d = −H g₀ the L-BFGS direction from the last accepted
+    point x₀. A trial is accepted when the energy went down enough (Armijo,
+    E ≤ E₀ + c₁ α d·g₀, allowing rounding of a few ulps of E₀); then the pair
+    (s, y) = (x − x₀, g − g₀) enters the history (if s·y > 0) and a new
+    direction is taken with α = 1, cut so no atom moves more than
+    ``maxstep``. Otherwise α shrinks by cubic interpolation (to 0.1–0.5 of
+    itself); after ``maxls`` shrinks in a row the history is dropped and the
+    search restarts along −g₀/``alpha``. The energy of accepted points never
+    rises (beyond rounding).
+
+    The history is two preallocated (m, 3N) arrays used as a ring; the
+    recursion and the updates are Numba loops. All state is NumPy arrays and
+    numbers, so :mod:`aseleaf.checkpoint` saves it exactly.
+
+    Parameters
+    ----------
+    atoms : Atoms or a filter (e.g. ``FrechetCellFilter``)
+    memory : int
+        m, the correction pairs kept.
+    maxstep : float
+        Largest distance any atom moves in one trial (units of a).
+    alpha : float
+        1/H₀ for the first step and after a restart (ASE's LBFGS default 70).
+    c1 : float
+        Armijo constant.
+    maxls : int
+        Shrinks of α in a row before the history is dropped.
+    restart, logfile, trajectory, **kwargs
+        As for :class:`ase.optimize.optimize.Optimizer` (no restart files:
+        :func:`aseleaf.relax` checkpoints instead).
+    """
+
+    defaults = {**Optimizer.defaults, "memory": 10, "alpha": 70.0, "c1": 1e-4, "maxls": 20}
+
+    def __init__(self, atoms, restart=None, logfile="-", trajectory=None,
+                 memory: int | None = None, maxstep: float | None = None,
+                 alpha: float | None = None, c1: float | None = None, maxls: int | None = None,
+                 **kwargs):
+        d = self.defaults
+        self.memory = int(d["memory"] if memory is None else memory)
+        self.maxstep = float(d["maxstep"] if maxstep is None else maxstep)
+        self.alpha = float(d["alpha"] if alpha is None else alpha)
+        self.c1 = float(d["c1"] if c1 is None else c1)
+        self.maxls = int(d["maxls"] if maxls is None else maxls)
+        if self.memory < 1 or self.maxls < 1 or not (self.maxstep > 0 and self.alpha > 0):
+            raise ValueError("memory, maxls, maxstep and alpha must be positive")
+        super().__init__(atoms, restart=restart, logfile=logfile, trajectory=trajectory,
+                         **kwargs)
+
+    def initialize(self) -> None:
+        n, m = self.optimizable.ndofs(), self.memory
+        self.s = np.zeros((m, n))
+        self.y = np.zeros((m, n))
+        self.rho = np.zeros(m)
+        self._alpha_m = np.zeros(m)
+        self.x0, self.g0, self.d, self.x = (np.zeros(n) for _ in range(4))
+        self.k = self.head = 0          # pairs held; ring slot of the next pair
+        self.f0 = self.dg0 = self.stp = 0.0
+        self.searching = False          # a trial point is out and waiting for its energy
+        self.nls = 0                    # shrinks of α in this line search
+        self.restarts = 0
+
+    def read(self):
+        raise NotImplementedError("LeafLBFGS keeps no restart file; use aseleaf.relax(checkpoint=)")
+
+    def step(self, gradient=None) -> None:
+        if gradient is None:
+            gradient = self.optimizable.get_gradient()
+        g = np.ascontiguousarray(gradient, dtype=np.float64)
+        f = float(self.optimizable.get_value())
+        tol = 4 * np.finfo(float).eps * abs(self.f0)
+        if not self.searching:                       # the first step: x0 is here
+            self.x0[:] = self.optimizable.get_x()
+            self._accept(f, g, pair=False)
+        elif f <= self.f0 + self.c1 * self.stp * self.dg0 + tol:
+            self._accept(f, g, pair=True)
+        else:
+            self._shrink(f, g)
+        self.optimizable.set_x(self.x)
+
+    def _accept(self, f: float, g: np.ndarray, pair: bool) -> None:
+        """Make the trial point x₀ and send out the first trial along a new direction."""
+        if pair:
+            i = self.head
+            sy, yy = _push_pair(self.x, self.x0, g, self.g0, self.s[i], self.y[i])
+            if sy > 0 and yy > 0:
+                self.rho[i] = 1.0 / sy
+                self.head, self.k = (i + 1) % self.memory, min(self.k + 1, self.memory)
+            self.x0[:] = self.x
+        self.f0 = f
+        self.g0[:] = g
+        self._direction()
+
+    def _direction(self) -> None:
+        if self.k:
+            i = (self.head - 1) % self.memory
+            s_i, y_i = self.s[i], self.y[i]
+            gamma = float(np.dot(s_i, y_i) / np.dot(y_i, y_i))
+            _two_loop(self.g0, self.s, self.y, self.rho, self._alpha_m, self.k, self.head,
+                      gamma, self.d)
+            self.dg0 = float(np.dot(self.d, self.g0))
+        if not self.k or not self.dg0 < 0:          # no history, or not downhill: restart
+            self.k = 0
+            np.multiply(self.g0, -1.0 / self.alpha, out=self.d)
+            self.dg0 = float(np.dot(self.d, self.g0))
+        longest = self.optimizable.gradient_norm(self.d)
+        self.stp = min(1.0, self.maxstep / longest) if longest > 0 else 1.0
+        _trial(self.x0, self.d, self.stp, self.x)
+        self.searching, self.nls = True, 0
+
+    def _shrink(self, f: float, g: np.ndarray) -> None:
+        """The trial raised the energy too much: a shorter one along d, or a restart."""
+        self.nls += 1
+        if self.nls > self.maxls:
+            self.restarts += 1
+            self.k = 0
+            self._direction()
+            return
+        a, f0, df0 = self.stp, self.f0, self.dg0
+        dfa = float(np.dot(g, self.d))
+        # the cubic through (0, f0, df0) and (a, f, dfa); its minimiser, kept in [0.1a, 0.5a]
+        d1 = df0 + dfa - 3 * (f0 - f) / a
+        disc = d1 * d1 - df0 * dfa
+        new = 0.5 * a
+        if disc >= 0 and np.isfinite(disc):
+            d2 = np.sqrt(disc)
+            den = dfa - df0 + 2 * d2
+            if den != 0:
+                new = a - a * (dfa + d2 - d1) / den
+        if not np.isfinite(new):
+            new = 0.5 * a
+        self.stp = min(max(new, 0.1 * a), 0.5 * a)
+        _trial(self.x0, self.d, self.stp, self.x)

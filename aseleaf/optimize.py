@@ -76,7 +76,7 @@ class OneCallOptimizer(Optimizer):
     def run(self, fmax: float = 0.05, steps: int = DEFAULT_MAX_STEPS) -> bool:
         converged = False
         for c in self.irun(fmax=fmax, steps=steps):
-            converged = c
+            converged = bool(c)
         return converged
 
     def log(self, gradient) -> None:

@@ -65,7 +65,8 @@ def test_free_period_through_frechet_cell_filter(cls):
     with cls(filt, logfile=None) as opt:
         assert opt.run(fmax=1e-5, steps=3000)
     assert at.cell[0, 0] != pytest.approx(lam0, abs=1e-6)
-    assert np.linalg.norm(at.get_stress()[0]) * at.get_volume() < 1e-4
+    # the cell force is the virial / exp_cell_factor (= N by default)
+    assert abs(at.get_stress()[0]) * at.get_volume() < 1e-5 * len(at)
     r = aseleaf.relax(_strip(), fmax=1e-5, steps=3000, optimizer=cls.__name__,
                       free_period=True, progress=False, handle_signals=False)
     assert r.converged and r.period == pytest.approx(at.cell[0, 0], abs=1e-3)

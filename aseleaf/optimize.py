@@ -178,31 +178,61 @@ class LBFGSB(OneCallOptimizer):
 # ---------------------------------------------------------------------------
 # LeafLBFGS: the two-loop recursion on preallocated history, in Numba
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def _two_loop(g_n, s_mn, y_mn, rho_m, alpha_m, k, head, gamma, d_n):  # pragma: no cover
-    """d = −H g by the two-loop recursion over the k newest pairs (ring ending at head−1)."""
+    """d = −H g by the two-loop recursion over the k ≥ 1 newest pairs (ring ending at head−1).
+
+    Fused: each pass over n updates the vector with one pair and takes the
+    dot product the next pair needs, so every history row is read twice in
+    all. Returns (d·g, max over atoms of |d_atom|²) for the line search.
+    """
     m, n = s_mn.shape
+    i = (head - 1) % m
+    a = 0.0
     for t in range(n):
-        d_n[t] = -g_n[t]
-    for c in range(k):                      # newest to oldest
+        d_n[t] = g_n[t]
+        a += s_mn[i, t] * g_n[t]
+    a *= rho_m[i]
+    for c in range(k):                      # newest to oldest: q -= a_i y_i
         i = (head - 1 - c) % m
-        a = 0.0
-        for t in range(n):
-            a += s_mn[i, t] * d_n[t]
-        a *= rho_m[i]
         alpha_m[i] = a
-        for t in range(n):
-            d_n[t] -= a * y_mn[i, t]
-    for t in range(n):
-        d_n[t] *= gamma
-    for c in range(k - 1, -1, -1):          # oldest to newest
+        nxt = 0.0
+        if c + 1 < k:                       # and s_next · q for the next pair
+            j = (head - 2 - c) % m
+            for t in range(n):
+                q = d_n[t] - a * y_mn[i, t]
+                d_n[t] = q
+                nxt += s_mn[j, t] * q
+            a = rho_m[j] * nxt
+        else:                               # the oldest: scale by γ, and y_i · r
+            for t in range(n):
+                r = gamma * (d_n[t] - a * y_mn[i, t])
+                d_n[t] = r
+                nxt += y_mn[i, t] * r
+            b = rho_m[i] * nxt
+    dg = 0.0
+    big = 0.0
+    for c in range(k - 1, -1, -1):          # oldest to newest: r += (a_i − b_i) s_i
         i = (head - 1 - c) % m
-        b = 0.0
-        for t in range(n):
-            b += y_mn[i, t] * d_n[t]
-        b = alpha_m[i] - rho_m[i] * b
-        for t in range(n):
-            d_n[t] += b * s_mn[i, t]
+        coef = alpha_m[i] - b
+        if c > 0:
+            j = (head - c) % m
+            nxt = 0.0
+            for t in range(n):
+                r = d_n[t] + coef * s_mn[i, t]
+                d_n[t] = r
+                nxt += y_mn[j, t] * r
+            b = rho_m[j] * nxt
+        else:                               # the newest: negate, d·g and the longest move
+            for t in range(0, n, 3):
+                r2 = 0.0
+                for u in range(t, min(t + 3, n)):
+                    r = -(d_n[u] + coef * s_mn[i, u])
+                    d_n[u] = r
+                    dg += r * g_n[u]
+                    r2 += r * r
+                big = max(big, r2)
+    return dg, big
 
 
 @njit(cache=True)
@@ -284,6 +314,7 @@ class LeafLBFGS(OneCallOptimizer):
         self.s = np.zeros((m, n))
         self.y = np.zeros((m, n))
         self.rho = np.zeros(m)
+        self.yy = np.zeros(m)
         self._alpha_m = np.zeros(m)
         self.x0, self.g0, self.d, self.x = (np.zeros(n) for _ in range(4))
         self.k = self.head = 0          # pairs held; ring slot of the next pair
@@ -317,6 +348,7 @@ class LeafLBFGS(OneCallOptimizer):
             sy, yy = _push_pair(self.x, self.x0, g, self.g0, self.s[i], self.y[i])
             if sy > 0 and yy > 0:
                 self.rho[i] = 1.0 / sy
+                self.yy[i] = yy
                 self.head, self.k = (i + 1) % self.memory, min(self.k + 1, self.memory)
             self.x0[:] = self.x
         self.f0 = f
@@ -326,16 +358,16 @@ class LeafLBFGS(OneCallOptimizer):
     def _direction(self) -> None:
         if self.k:
             i = (self.head - 1) % self.memory
-            s_i, y_i = self.s[i], self.y[i]
-            gamma = float(np.dot(s_i, y_i) / np.dot(y_i, y_i))
-            _two_loop(self.g0, self.s, self.y, self.rho, self._alpha_m, self.k, self.head,
-                      gamma, self.d)
-            self.dg0 = float(np.dot(self.d, self.g0))
+            gamma = 1.0 / (self.rho[i] * self.yy[i])   # s·y / y·y of the newest pair
+            self.dg0, big = _two_loop(self.g0, self.s, self.y, self.rho, self._alpha_m, self.k,
+                                      self.head, gamma, self.d)
         if not self.k or not self.dg0 < 0:          # no history, or not downhill: restart
             self.k = 0
             np.multiply(self.g0, -1.0 / self.alpha, out=self.d)
             self.dg0 = float(np.dot(self.d, self.g0))
-        longest = self.optimizable.gradient_norm(self.d)
+            d3 = self.d.reshape(-1, 3)
+            big = float(np.einsum("ij,ij->i", d3, d3).max())
+        longest = float(np.sqrt(big))
         self.stp = min(1.0, self.maxstep / longest) if longest > 0 else 1.0
         _trial(self.x0, self.d, self.stp, self.x)
         self.searching, self.nls = True, 0

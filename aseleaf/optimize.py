@@ -29,7 +29,7 @@ calculator call:
 from __future__ import annotations
 
 import numpy as np
-from ase.optimize.optimize import DEFAULT_MAX_STEPS, Optimizer
+from ase.optimize.optimize import DEFAULT_MAX_STEPS, OptimizableAtoms, Optimizer
 from numba import njit
 
 __all__ = ["OneCallOptimizer", "LBFGSB", "LeafLBFGS"]
@@ -65,7 +65,9 @@ class OneCallOptimizer(Optimizer):
         converged = self.gradient_converged(gradient)
         yield converged
         while not converged and self.nsteps < self.max_steps:
+            self._fresh = True  # the calculator's results belong to this gradient
             self.step(gradient)
+            self._fresh = False
             self.nsteps += 1
             gradient = self.optimizable.get_gradient()
             self.log(gradient)
@@ -78,6 +80,21 @@ class OneCallOptimizer(Optimizer):
         for c in self.irun(fmax=fmax, steps=steps):
             converged = bool(c)
         return converged
+
+    def value(self) -> float:
+        """The energy at the current point, without another state check when it is known.
+
+        Inside :meth:`irun`'s step the calculator has just computed the forces
+        at this very point, so for plain Atoms its ``results`` hold the
+        energy; anything else (filters, other callers) asks the optimizable.
+        """
+        opt = self.optimizable
+        if getattr(self, "_fresh", False) and type(opt) is OptimizableAtoms:
+            key = "free_energy" if opt._use_force_consistent_energy else "energy"
+            value = getattr(opt.atoms.calc, "results", {}).get(key)
+            if value is not None:
+                return float(value)
+        return float(opt.get_value())
 
     def log(self, gradient) -> None:
         if self.logfile is not None:  # ASE's log computes fmax and E even without a file
@@ -161,7 +178,7 @@ class LBFGSB(OneCallOptimizer):
         if self.task[0] == _START:
             self._start()
         for _ in range(3):
-            self.f[...] = self.optimizable.get_value()
+            self.f[...] = self.value()
             self.g[:] = gradient
             self._setulb_call()
             while self.task[0] == _NEW_X:
@@ -330,7 +347,7 @@ class LeafLBFGS(OneCallOptimizer):
         if gradient is None:
             gradient = self.optimizable.get_gradient()
         g = np.ascontiguousarray(gradient, dtype=np.float64)
-        f = float(self.optimizable.get_value())
+        f = self.value()
         tol = 4 * np.finfo(float).eps * abs(self.f0)
         if not self.searching:                       # the first step: x0 is here
             self.x0[:] = self.optimizable.get_x()

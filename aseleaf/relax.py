@@ -176,7 +176,8 @@ def relax(
         Stop when max |F_i| < ``fmax`` (𝒦a²) or after ``steps`` steps in all.
     optimizer : str
         A name of :data:`aseleaf.optimizers.OPTIMIZERS` (FIRE, FIRE2, LBFGS,
-        PreconLBFGS, BFGS); ``maxstep`` is passed to it when given.
+        PreconLBFGS, BFGS of ASE; LeafLBFGS, LBFGSB of :mod:`aseleaf.optimize`);
+        ``maxstep`` is passed to it when given.
     trajectory, traj_interval
         An ASE trajectory, a frame every ``traj_interval`` steps and the last
         (``info["step"]`` is its step), with the calculator's parameters, so

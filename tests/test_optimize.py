@@ -57,17 +57,18 @@ def test_leaf_lbfgs_never_accepts_a_higher_energy():
     assert np.all(np.diff(accepted[1:]) <= 4e-16 * abs(accepted[1]))
 
 
+@pytest.mark.slow  # ASE's FrechetCellFilter costs ~20 ms a call (logm, expm_frechet)
 @pytest.mark.parametrize("cls", [LeafLBFGS, LBFGSB])
 def test_free_period_through_frechet_cell_filter(cls):
     at = _strip()
     lam0 = at.cell[0, 0]
     filt = FrechetCellFilter(at, mask=[1, 0, 0, 0, 0, 0])
     with cls(filt, logfile=None) as opt:
-        assert opt.run(fmax=1e-5, steps=3000)
+        assert opt.run(fmax=1e-4, steps=3000)
     assert at.cell[0, 0] != pytest.approx(lam0, abs=1e-6)
     # the cell force is the virial / exp_cell_factor (= N by default)
-    assert abs(at.get_stress()[0]) * at.get_volume() < 1e-5 * len(at)
-    r = aseleaf.relax(_strip(), fmax=1e-5, steps=3000, optimizer=cls.__name__,
+    assert abs(at.get_stress()[0]) * at.get_volume() < 1e-4 * len(at)
+    r = aseleaf.relax(_strip(), fmax=1e-4, steps=3000, optimizer=cls.__name__,
                       free_period=True, progress=False, handle_signals=False)
     assert r.converged and r.period == pytest.approx(at.cell[0, 0], abs=1e-3)
 

@@ -124,7 +124,8 @@ class LeafCalculator(Calculator):
 
     def calculate(self, atoms=None, properties=("energy",), system_changes=all_changes):
         if atoms is not None:  # what check_state compares, not a full copy (ASE's default)
-            self.atoms = _state_copy(atoms)
+            self.atoms = _state_copy(atoms, getattr(self, "_state", None))
+            self._state = self.atoms
         lat = self.lattice
         n = lat.spec.layers * lat.spec.ny * lat.spec.nx
         if len(self.atoms) != n:
@@ -201,11 +202,22 @@ class LeafCalculator(Calculator):
 _EMPTY = np.empty(0)
 
 
-def _state_copy(atoms: Atoms) -> Atoms:
-    """A copy of what ASE's ``check_state`` compares: positions, numbers, cell, pbc, moments."""
-    copy = Atoms(numbers=atoms.numbers, positions=atoms.positions, cell=atoms.cell,
-                 pbc=atoms.pbc)
+def _state_copy(atoms: Atoms, into: Atoms | None = None) -> Atoms:
+    """What ASE's ``check_state`` compares (positions, numbers, cell, pbc, initial moments).
+
+    Copied into ``into`` (no allocation) when it has as many atoms, else anew.
+    """
+    if into is None or len(into) != len(atoms):
+        into = Atoms(numbers=atoms.numbers, positions=atoms.positions, cell=atoms.cell,
+                     pbc=atoms.pbc)
+    else:
+        np.copyto(into.arrays["positions"], atoms.arrays["positions"])
+        np.copyto(into.arrays["numbers"], atoms.arrays["numbers"])
+        into.cell = atoms.cell.array.copy()
+        into.pbc = atoms.pbc.copy()
     for name in ("initial_magmoms", "initial_charges"):
         if name in atoms.arrays:
-            copy.set_array(name, atoms.arrays[name])
-    return copy
+            into.set_array(name, atoms.arrays[name])
+        elif name in into.arrays:
+            del into.arrays[name]
+    return into

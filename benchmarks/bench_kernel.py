@@ -28,7 +28,10 @@ spinning process (``--no-load`` skips that).
 **Scaling**: sheets of 10³ … 10⁷ atoms (two layers, nx = 10·ny, the Fig. 1
 metric stretched with the width: ℓ = 0.2·ny and 0.6·ny, period 49·nx/600),
 each built and evaluated in its own subprocess so that peak RSS
-(``ru_maxrss``) is that sheet's alone. Rows are appended to ``--out`` (JSON
+(``ru_maxrss``) is that sheet's alone: the lattice (positions, bond arrays,
+rest lengths), then the sheet (``aseleaf.strip``), then the evaluation
+(kernel, and ``get_forces`` through ASE); bytes per atom count the NumPy
+buffers the built sheet holds (Atoms + calculator). Rows are appended to ``--out`` (JSON
 lines) as they finish; a stopped run resumes where it left off. ``--plot``
 draws the table (log-log) to examples/output/scaling.png.
 """
@@ -233,31 +236,46 @@ def _nbytes(*objs) -> int:
     return total
 
 
+def _peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def one(n_atoms: int) -> dict:
-    """Build and evaluate one sheet (in this process): the scaling table's row."""
+    """Build and evaluate one sheet (in this process): the scaling table's row.
+
+    First the lattice alone (positions, the bond arrays and their rest lengths
+    under an expression metric, as the issue's target counts them), then the
+    sheet as users make it (``aseleaf.strip``: Atoms and calculator), then the
+    evaluation. ru_maxrss is read after each stage.
+    """
+    from aseleaf import metric as M
+    from aseleaf.lattice import SheetSpec, build_lattice
+
     nx, ny = shape(n_atoms)
-    metric = f"0.7*exp(-y/{0.2 * ny:g}) + 0.3*exp(-y/{0.6 * ny:g})"
+    text = f"0.7*exp(-y/{0.2 * ny:g}) + 0.3*exp(-y/{0.6 * ny:g})"
+    spec = SheetSpec(nx=nx, ny=ny, period=49.0 * nx / 600, origin="edge")
+    warm = sheet(8, 4, text, period=7.0)  # load the compiled kernels outside the timings
+    warm.get_forces()
+    _ = warm.calc.lattice.rest2_b, warm.calc.lattice.i_b
     t0 = time.perf_counter()
-    at = sheet(nx, ny, metric, period=49.0 * nx / 600)
+    lat = build_lattice(spec, M.Expression(text))
+    parts = (lat.material_i3, lat.i_b, lat.j_b, lat.shift_b, lat.rest2_b)
+    t_lattice = time.perf_counter() - t0
+    n_bonds, peak_lattice = len(parts[1]), _peak_mb()
+    del parts, lat
+    t0 = time.perf_counter()
+    at = sheet(nx, ny, text, period=spec.period)
     t_sheet = time.perf_counter() - t0
-    lat = at.calc.lattice
-    t1 = time.perf_counter()
-    bonds = (lat.i_b, lat.j_b, lat.shift_b, lat.rest2_b)  # on demand, then dropped
-    t_bonds = time.perf_counter() - t1
-    n_bonds = len(bonds[0])
-    del bonds
     at.get_forces()
-    pos_bytes = _nbytes(at.arrays, at.calc, at.calc.atoms.arrays, at.calc.lattice,
-                        at.calc.results)
+    held = _nbytes(at.arrays, at.calc, at.calc.atoms.arrays, at.calc.lattice, at.calc.results)
     t_eval = best(lambda: (at.positions.__setitem__((0, 2), at.positions[0, 2] + 1e-12),
                            at.get_forces()), budget=3.0, calls=50)
     kr = Kernels(at)
     t_kernel = best(kr.kernel, budget=3.0, calls=200)
     return {"atoms": len(at), "nx": nx, "ny": ny, "bonds": n_bonds,
-            "build_s": t_sheet + t_bonds, "sheet_s": t_sheet, "bonds_s": t_bonds,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "eval_ms": t_eval * 1e3, "kernel_ms": t_kernel * 1e3,
-            "ns_per_atom": t_kernel * 1e9 / len(at), "bytes_per_atom": pos_bytes / len(at),
+            "lattice_s": t_lattice, "lattice_peak_mb": peak_lattice, "sheet_s": t_sheet,
+            "peak_rss_mb": _peak_mb(), "eval_ms": t_eval * 1e3, "kernel_ms": t_kernel * 1e3,
+            "ns_per_atom": t_kernel * 1e9 / len(at), "bytes_per_atom": held / len(at),
             "load": load_average()}
 
 
@@ -278,20 +296,20 @@ def scaling(out: Path, sizes=SIZES) -> list[dict]:
         with open(out, "a") as fh:
             fh.write(json.dumps(row) + "\n")
         rows.append(row)
-        print(format_row(row), flush=True)
+        print(format_row(row), file=sys.stderr, flush=True)
     return rows
 
 
-HEADER = (f"{'atoms':>10} {'bonds':>10} {'build s':>8} {'(sheet':>7} {'bonds)':>7} "
-          f"{'peak RSS MB':>11} {'eval ms':>9} {'kernel ms':>9} {'ns/atom':>8} "
-          f"{'bytes/atom':>10}  load")
+HEADER = (f"{'atoms':>10} {'bonds':>10} {'lattice s':>9} {'(peak MB)':>9} {'sheet s':>8} "
+          f"{'peak MB':>8} {'eval ms':>9} {'kernel ms':>9} {'ns/atom':>8} {'B/atom':>7}  "
+          "load average")
 
 
 def format_row(r: dict) -> str:
-    return (f"{r['atoms']:>10,} {r['bonds']:>10,} {r['build_s']:8.2f} {r['sheet_s']:7.2f} "
-            f"{r['bonds_s']:7.2f} {r['peak_rss_mb']:11.0f} {r['eval_ms']:9.2f} "
-            f"{r['kernel_ms']:9.2f} {r['ns_per_atom']:8.1f} {r['bytes_per_atom']:10.1f}  "
-            f"{r['load'].removeprefix('load average ')}")
+    return (f"{r['atoms']:>10,} {r['bonds']:>10,} {r['lattice_s']:9.2f} "
+            f"{r['lattice_peak_mb']:9.0f} {r['sheet_s']:8.2f} {r['peak_rss_mb']:8.0f} "
+            f"{r['eval_ms']:9.2f} {r['kernel_ms']:9.2f} {r['ns_per_atom']:8.1f} "
+            f"{r['bytes_per_atom']:7.1f}  {r['load'].removeprefix('load average ')}")
 
 
 def plot(rows: list[dict], path: Path = PLOT) -> Path:
@@ -303,7 +321,8 @@ def plot(rows: list[dict], path: Path = PLOT) -> Path:
     rows = sorted(rows, key=lambda r: r["atoms"])
     n = np.array([r["atoms"] for r in rows], dtype=float)
     fig, ax = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    ax[0].loglog(n, [r["build_s"] for r in rows], "o-", label="build (s)")
+    ax[0].loglog(n, [r["lattice_s"] for r in rows], "o-", label="lattice build (s)")
+    ax[0].loglog(n, [r["sheet_s"] for r in rows], "v-", label="aseleaf.strip (s)")
     ax[0].loglog(n, [r["kernel_ms"] / 1e3 for r in rows], "s-", label="kernel eval (s)")
     ax[0].loglog(n, [r["eval_ms"] / 1e3 for r in rows], "^-", label="get_forces via ASE (s)")
     ax[0].loglog(n, [r["peak_rss_mb"] / 1e3 for r in rows], "d-", label="peak RSS (GB)")

@@ -96,7 +96,12 @@ def rest_index(tab, kt, rt, dt, ny, layers, width):  # pragma: no cover - numba
 @njit(cache=True)
 def fill_bonds(nx, ny, layers, periodic, rest, width, i_b, j_b, shift_b,
                rest2_b):  # pragma: no cover - numba
-    """Bonds in atom order (i, then d), i < j: fills whichever outputs are not empty."""
+    """The bonds row by row, direction by direction, i < j: fills each output not empty.
+
+    The columns whose partner is in range are a plain (vectorised) run; the
+    one that wraps (periodic) or falls off (free) is handled apart. Only the
+    x-bond across the seam runs backwards in index and is turned round.
+    """
     b = 0
     for k in range(layers):
         for r in range(ny):
@@ -105,25 +110,69 @@ def fill_bonds(nx, ny, layers, periodic, rest, width, i_b, j_b, shift_b,
                 if k2 < 0:
                     continue
                 at = rest_index(0 if d < 3 else 1, k, r, d % 3, ny, layers, width)
-                for c in range(nx):
-                    c2, s = c + o, 0
-                    if c2 < 0 or c2 >= nx:
-                        if not periodic:
-                            continue
-                        s = -1 if c2 < 0 else 1
-                        c2 -= s * nx
-                    i = (k * ny + r) * nx + c
-                    j = (k2 * ny + r2) * nx + c2
-                    if j < i:  # only the x-bond across the seam runs backwards
-                        i, j, s = j, i, -s
+                i0, j0 = (k * ny + r) * nx, (k2 * ny + r2) * nx
+                lo, hi = max(0, -o), nx - max(0, o)  # columns with the partner in range
+                if periodic and o < 0:  # column 0 wraps to nx − 1: i < j already
+                    _put(i_b, j_b, shift_b, rest2_b, b, i0, j0 + nx - 1, -1,
+                         rest[at] if width == 1 else rest[at + 1])
+                    b += 1
+                n = hi - lo
+                for q in range(n):
+                    c = lo + q
                     if i_b.size > 0:
-                        i_b[b] = i
-                        j_b[b] = j
-                        shift_b[b] = s
+                        i_b[b + q] = i0 + c
+                    if j_b.size > 0:
+                        j_b[b + q] = j0 + c + o
+                    if shift_b.size > 0:
+                        shift_b[b + q] = 0
                     if rest2_b.size > 0:
-                        rest2_b[b] = rest[at] if width == 1 else rest[at + 1 + c]
+                        rest2_b[b + q] = rest[at] if width == 1 else rest[at + 1 + c]
+                b += n
+                if periodic and o > 0:  # column nx − 1 wraps to 0
+                    c = nx - 1
+                    i, j = i0 + c, j0
+                    r2b = rest[at] if width == 1 else rest[at + 1 + c]
+                    if j < i:  # the x-bond across the seam: (r, 0)–(r, nx − 1), shift −1
+                        _put(i_b, j_b, shift_b, rest2_b, b, j, i, -1, r2b)
+                    else:
+                        _put(i_b, j_b, shift_b, rest2_b, b, i, j, 1, r2b)
                     b += 1
     return b
+
+
+@njit(cache=True)
+def _put(i_b, j_b, shift_b, rest2_b, b, i, j, s, r2b):  # pragma: no cover - numba
+    if i_b.size > 0:
+        i_b[b] = i
+    if j_b.size > 0:
+        j_b[b] = j
+    if shift_b.size > 0:
+        shift_b[b] = s
+    if rest2_b.size > 0:
+        rest2_b[b] = r2b
+
+
+@njit(cache=True)
+def forward_grid(ny, layers, out):  # pragma: no cover - numba
+    """out[k, r, d] = (k2, r2, o) of :func:`forward`, for every row and direction."""
+    for k in range(layers):
+        for r in range(ny):
+            for d in range(6):
+                out[k, r, d, 0], out[k, r, d, 1], out[k, r, d, 2] = forward(k, r, d, ny, layers)
+
+
+@njit(cache=True)
+def fill_positions(nx, ny, layers, y_kr, z_k, a, X):  # pragma: no cover - numba
+    """Material positions X_i = a·(c + (r mod 2)/2, y_kr[k, r], z_k[k]), ordered k, r, c."""
+    n = 0
+    for k in range(layers):
+        for r in range(ny):
+            x0, y, z = 0.5 * (r % 2), y_kr[k, r] * a, z_k[k] * a
+            for c in range(nx):
+                X[n, 0] = (c + x0) * a
+                X[n, 1] = y
+                X[n, 2] = z
+                n += 1
 
 
 @njit(cache=True)
@@ -439,13 +488,18 @@ def _load_row(pos, cellx, nx, ny, layers, periodic, r, buf):  # pragma: no cover
     the ghosts at c = −1 and nx are the periodic images x_{nx−1} − c and x_0 + c.
     """
     w = nx + 2
+    flat = pos.reshape(-1)
     for k in range(layers):
         n0 = (k * ny + r) * nx
         b0 = ((r % 3) * layers + k) * w
-        for c in range(nx):
-            buf[0, b0 + 1 + c] = pos[n0 + c, 0]
-            buf[1, b0 + 1 + c] = pos[n0 + c, 1]
-            buf[2, b0 + 1 + c] = pos[n0 + c, 2]
+        src = flat[3 * n0:3 * (n0 + nx)]
+        bx, by = buf[0, b0 + 1:b0 + 1 + nx], buf[1, b0 + 1:b0 + 1 + nx]
+        bz = buf[2, b0 + 1:b0 + 1 + nx]
+        for c in range(uint64(nx)):  # unsigned: no wraparound test, so LLVM vectorises
+            q = uint64(3) * c
+            bx[c] = src[q]
+            by[c] = src[q + uint64(1)]
+            bz[c] = src[q + uint64(2)]
         for a in range(3):
             if periodic:
                 buf[a, b0] = pos[n0 + nx - 1, a] - cellx[a]

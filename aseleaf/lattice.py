@@ -117,8 +117,9 @@ class Lattice:
     above (:attr:`rest_up`), then ``width`` zeros.
 
     ``material_i3``, ``layer_i`` and the per-bond arrays ``i_b``, ``j_b``,
-    ``shift_b``, ``rest2_b`` (bonds in atom order, i_b < j_b) are computed
-    on each access in O(N) and not kept: the calculator needs none of them.
+    ``shift_b``, ``rest2_b`` (bonds row by row, direction by direction,
+    i_b < j_b) are computed on each access in O(N) and not kept: the
+    calculator needs none of them.
     """
 
     spec: SheetSpec
@@ -168,17 +169,17 @@ class Lattice:
     @property
     def i_b(self) -> np.ndarray:
         """int32 first atom of each bond."""
-        return _bond_indices(self.spec)[0]
+        return _bond_indices(self.spec, "i")[0]
 
     @property
     def j_b(self) -> np.ndarray:
         """int32 second atom of each bond."""
-        return _bond_indices(self.spec)[1]
+        return _bond_indices(self.spec, "j")[1]
 
     @property
     def shift_b(self) -> np.ndarray:
         """int8 number of material lengths the bond wraps in x."""
-        return _bond_indices(self.spec)[2]
+        return _bond_indices(self.spec, "s")[2]
 
     @property
     def rest2_b(self) -> np.ndarray:
@@ -191,24 +192,27 @@ class Lattice:
 
 
 def material_positions(spec: SheetSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Flat material positions X_i (N, 3) and layer indices, ordered layer, row, column."""
-    k, j, i = np.arange(spec.layers), np.arange(spec.ny), np.arange(spec.nx)
-    X = np.empty((spec.layers, spec.ny, spec.nx, 3))
-    X[..., 0] = i[None, None, :] + 0.5 * (j % 2)[None, :, None]
-    X[..., 1] = (j * ROW)[None, :, None] + ((k % 2) * LAYER_SHIFT)[:, None, None]
-    X[..., 2] = ((k - 0.5 * (spec.layers - 1)) * LAYER_GAP)[:, None, None]
-    X = X.reshape(-1, 3)
+    """Flat material positions X_i (N, 3) and layer indices, ordered layer, row, column.
+
+    In O(N), one pass (:func:`aseleaf._kernels.fill_positions`); the centre line
+    (``origin="center"``) is the mean y of the rows, each of nx atoms.
+    """
+    k, j = np.arange(spec.layers), np.arange(spec.ny)
+    y_kr = (j * ROW)[None, :] + ((k % 2) * LAYER_SHIFT)[:, None]
     if spec.origin == "center":
-        X[:, 1] -= X[:, 1].mean()
-    X *= spec.a
+        y_kr = y_kr - y_kr.mean()
+    z_k = (k - 0.5 * (spec.layers - 1)) * LAYER_GAP
+    X = np.empty((spec.layers * spec.ny * spec.nx, 3))
+    _kernels.fill_positions(spec.nx, spec.ny, spec.layers, y_kr, z_k, float(spec.a), X)
     return X, np.repeat(k.astype(np.int16), spec.ny * spec.nx)
 
 
-def _bond_indices(spec: SheetSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(i_b, j_b, shift_b) by index arithmetic, in atom order with i_b < j_b."""
+def _bond_indices(spec: SheetSpec, which: str = "ijs") -> tuple[np.ndarray, ...]:
+    """(i_b, j_b, shift_b) by index arithmetic, i_b < j_b; only those named in ``which``."""
     n = int(_kernels.bond_count(spec.nx, spec.ny, spec.layers, spec.periodic))
-    i_b, j_b = np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32)
-    shift_b = np.empty(n, dtype=np.int8)
+    i_b = np.empty(n if "i" in which else 0, dtype=np.int32)
+    j_b = np.empty(n if "j" in which else 0, dtype=np.int32)
+    shift_b = np.empty(n if "s" in which else 0, dtype=np.int8)
     _kernels.fill_bonds(spec.nx, spec.ny, spec.layers, spec.periodic, np.empty(1), 1, i_b, j_b,
                         shift_b, np.empty(0))
     return i_b, j_b, shift_b
@@ -229,10 +233,7 @@ def material_bonds(spec: SheetSpec, X_i3: np.ndarray) -> tuple[np.ndarray, ...]:
 def _forward_grid(spec: SheetSpec) -> np.ndarray:
     """(k2, r2, o) of forward bond d from each row: int array (layers, ny, 6, 3), k2 = −1: none."""
     out = np.empty((spec.layers, spec.ny, 6, 3), dtype=np.int64)
-    for k in range(spec.layers):
-        for r in range(spec.ny):
-            for d in range(6):
-                out[k, r, d] = _kernels.forward(k, r, d, spec.ny, spec.layers)
+    _kernels.forward_grid(spec.ny, spec.layers, out)
     return out
 
 

@@ -41,13 +41,14 @@ def new_figure(**kwargs) -> Figure:
     return Figure(**kwargs)
 
 
-def quick_note(quick: bool, fmax: float, converged: bool) -> str:
+def quick_note(quick: bool, fmax: float, converged: bool, target: float | None = None) -> str:
     """What a figure's title and summary must say of a relaxation that stopped early.
 
     "quick: fmax …, not converged" for a quick figure, "fmax …, not converged"
-    for a full one, "" when it converged.
+    for a full one, "" when it converged. ``target`` is the full figure's
+    fmax: a quick run that met only its own looser fmax is not converged.
     """
-    if converged:
+    if converged and (target is None or fmax <= target):
         return ""
     return ("quick: " if quick else "") + f"fmax {fmax:.1e}, not converged"
 

@@ -26,8 +26,8 @@ def test_trumpet_quick(tmp_path):
     assert s["a"]["ripples"] == 0 and s["b"]["ripples"] > 0
     assert s["a"]["bound"] == pytest.approx(1.0)
     assert s["headline"].startswith("(a) bound 1: 0 ripples")
-    for n in ("a", "b"):
-        assert (s[n]["quick_note"] != "") == (not s[n]["converged"])
+    for n in ("a", "b"):  # stamped unless the quick panel met the full figure's fmax 1e-3
+        assert (s[n]["quick_note"] != "") == (not s[n]["converged"] or s[n]["fmax"] > 1e-3)
 
 
 def test_example_script_runs(tmp_path, capsys):
@@ -82,7 +82,7 @@ def test_paper_strip_comparison_quick(tmp_path):
     assert s["direct"]["energy"] < s["lattice_energy_of_analytic_shape"]
     # the energies side by side; a quick run that stopped early says so
     assert s["headline"].startswith("analytic 1.357071, Euler–Lagrange 1.355686, direct ")
-    assert ("quick: fmax" in s["headline"]) == (not s["direct"]["converged"])
+    assert s["headline"].endswith("(quick: fmax {:.1e}, not converged)".format(s["direct"]["fmax"]))
 
 
 @pytest.mark.slow

@@ -257,3 +257,6 @@ def test_quick_note_says_when_a_relaxation_stopped_early():
     assert plots.quick_note(True, 6.7e-3, False) == "quick: fmax 6.7e-03, not converged"
     assert plots.quick_note(False, 2e-3, False) == "fmax 2.0e-03, not converged"
     assert plots.quick_note(True, 1e-5, True) == ""
+    # a quick run that met only its own looser fmax is not the figure's converged result
+    assert plots.quick_note(True, 9e-3, True, target=1e-4) == "quick: fmax 9.0e-03, not converged"
+    assert plots.quick_note(False, 9e-5, True, target=1e-4) == ""

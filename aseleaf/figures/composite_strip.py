@@ -46,7 +46,7 @@ def make(out: Path, quick: bool = False) -> dict:
             best = (label, r)
     label, r = best
     summary["lowest"] = label
-    note = plots.quick_note(quick, r.fmax, r.converged)
+    note = plots.quick_note(quick, r.fmax, r.converged, target=1e-4)
     summary["headline"] = (f"3λ, 3L: lowest E = {r.energy:.6f} K a^3 from {label}"
                            + (f" ({note})" if note else ""))
     for suffix in (".png", ".pdf"):

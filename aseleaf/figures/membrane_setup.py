@@ -242,7 +242,7 @@ def draw(atoms, setup: Setup, out: Path, state: dict[str, Any]) -> list[Path]:
     Below, right: height along material rows y ≈ 0, w/6, w/3, w/2 (w the width).
     """
     note = plots.quick_note(setup != FULL, fmax(atoms.get_forces()),
-                            state.get("converged", False))
+                            state.get("converged", False), target=FULL.fmax)
     fig = plots.new_figure(figsize=(10.0, 10.5))
     gs = fig.add_gridspec(2, 2, height_ratios=[1.2, 1.0], width_ratios=[1.0, 1.25],
                           hspace=0.12, wspace=0.3, left=0.08, right=0.95, bottom=0.06, top=0.95)
@@ -302,7 +302,8 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     files.append(mesh.export(atoms, out / f"{LABEL}.glb", color_by="energy"))
     files += list(_stage_files(out, setup, setup.stages))
     steps = state["steps"]
-    note = plots.quick_note(quick, fmax(atoms.get_forces()), state.get("converged", False))
+    note = plots.quick_note(quick, fmax(atoms.get_forces()), state.get("converged", False),
+                            target=FULL.fmax)
     return {
         "figure": LABEL, "nx": setup.nx, "ny": setup.ny, "n_atoms": len(atoms),
         "period": setup.period, "sqrt_gxx_edge": 1.0, "sqrt_gxx_far": setup.sqrt_gxx_far,

@@ -35,7 +35,7 @@ def make(out: Path, quick: bool = False) -> dict:
     ax_z.set_xlabel("$l^x$")
     ax_y.legend(fontsize=8)
     e = res
-    note = plots.quick_note(quick, e["direct"]["fmax"], e["direct"]["converged"])
+    note = plots.quick_note(quick, e["direct"]["fmax"], e["direct"]["converged"], target=1e-4)
     res["headline"] = (f"analytic {e['analytic_dominant']:.6f}, Euler–Lagrange "
                        f"{e['euler_lagrange_dominant']:.6f}, direct {e['direct']['energy']:.6f} "
                        "K a^3" + (f" ({note})" if note else ""))

@@ -149,7 +149,8 @@ def make(out: Path, quick: bool = False) -> dict[str, Any]:
     for name in ("a", "b"):
         atoms, s = run_panel(name, nx, sizes["ny"][name], ks[name], out, sizes)
         files = [Path(t) for t in s["trajectories"]]
-        note = plots.quick_note(quick, s["fmax"], s["converged"])
+        note = plots.quick_note(quick, s["fmax"], s["converged"],
+                                target=FULL["stages"][name][PANEL_STAGE][1])
         files += draw(atoms, s, out / f"trumpet_{name}",
                       f"{titles[name]}, R∞ = {s['R_inf']:.3g}, {nx}×{s['ny']}×2"
                       + (f"\n{note}" if note else ""))

@@ -86,22 +86,28 @@ def copy_minimal(pos, forces, rest, rest_out):
     np.copyto(rest_out, rest)
 
 
-def best(f, *args, budget=2.0, calls=400):
-    """The fastest single call of f (s) in up to ``calls`` calls or ``budget`` s.
+def timings(f, *args, budget=2.0, calls=400):
+    """(fastest, median) single-call time of f (s), over up to ``calls`` calls or ``budget`` s.
 
-    On a shared machine the fastest call is the one nothing else preempted, so
-    the minimum, not the mean, is what compares kernels run minutes apart.
+    The fastest call is the one nothing preempted: it compares kernels run
+    minutes apart on a shared machine. The median is what a long run sees
+    when the cores are shared (threads that wait for a busy core show there).
     """
     f(*args)
-    out, t_end = math.inf, time.perf_counter() + budget
+    out, t_end = [], time.perf_counter() + budget
     for _ in range(calls):
         t0 = time.perf_counter()
         f(*args)
         t1 = time.perf_counter()
-        out = min(out, t1 - t0)
+        out.append(t1 - t0)
         if t1 > t_end:
             break
-    return out
+    return min(out), float(np.median(out))
+
+
+def best(f, *args, **kw):
+    """The fastest single call of f (s); see :func:`timings`."""
+    return timings(f, *args, **kw)[0]
 
 
 def load_average() -> str:
@@ -180,28 +186,35 @@ def ratios(busy: bool) -> list[str]:
         try:
             time.sleep(0.5 if spin else 0.0)
             before = load_average()
-            t = {name: best(getattr(kr, name)) for name in
+            t = {name: timings(getattr(kr, name)) for name in
                  ("kernel", "kernel2", "calculator", "plain", "copy")}
-            t["numpy"] = best(kr.numpy, budget=6.0, calls=30)
+            t["numpy"] = timings(kr.numpy, budget=6.0, calls=30)
             after = load_average()
         finally:
             if spinner is not None:
                 spinner.kill()
                 spinner.wait()
-        k = t["kernel"]
         lines += [f"--- Fig. 1 sheet, {len(at)} atoms, {kr.lat.n_bonds} bonds, {label} "
                   f"({before}; after: {after})",
-                  f"kernel, serial        {k * 1e3:8.3f} ms",
-                  f"kernel, 2 threads     {t['kernel2'] * 1e3:8.3f} ms   "
-                  f"{t['kernel2'] / k:5.2f}x the serial kernel",
-                  f"LeafCalculator        {t['calculator'] * 1e3:8.3f} ms   "
-                  f"{t['calculator'] / k:5.2f}x (ASE get_forces: state copy and compare)",
-                  f"plain serial loop     {t['plain'] * 1e3:8.3f} ms   "
-                  f"kernel = {k / t['plain']:5.2f}x the plain loop",
-                  f"NumPy                 {t['numpy'] * 1e3:8.3f} ms   "
-                  f"kernel is {t['numpy'] / k:5.1f}x faster",
-                  f"copy of minimal bytes {t['copy'] * 1e3:8.3f} ms   "
-                  f"kernel = {k / t['copy']:5.2f}x the copy"]
+                  f"{'':22}{'fastest':>9}{'median':>10}   ratios of the fastest (of the medians)"]
+        k, km = t["kernel"]
+
+        def row(name, text, ratio, t=t, k=k, km=km):
+            a, m = t[name]
+            return f"{text:22}{a * 1e3:7.3f}ms{m * 1e3:8.3f}ms   {ratio(a, m, k, km)}"
+
+        lines += [
+            row("kernel", "kernel, serial", lambda a, m, k, km: ""),
+            row("kernel2", "kernel, 2 threads",
+                lambda a, m, k, km: f"{a / k:5.2f}x ({m / km:5.2f}x) the serial kernel"),
+            row("calculator", "LeafCalculator",
+                lambda a, m, k, km: f"{a / k:5.2f}x ({m / km:5.2f}x) the kernel (ASE get_forces)"),
+            row("plain", "plain serial loop",
+                lambda a, m, k, km: f"kernel = {k / a:5.2f}x ({km / m:5.2f}x) the plain loop"),
+            row("numpy", "NumPy",
+                lambda a, m, k, km: f"kernel is {a / k:5.1f}x ({m / km:5.1f}x) faster"),
+            row("copy", "copy of minimal bytes",
+                lambda a, m, k, km: f"kernel = {k / a:5.2f}x ({km / m:5.2f}x) the copy")]
     return lines
 
 

@@ -174,10 +174,14 @@ def ratios(busy: bool) -> list[str]:
     from numba import set_num_threads
 
     set_num_threads(2)
+    sheet(8, 4).get_forces()  # load the compiled code from the cache outside the timing
+    t0 = time.perf_counter()
     at = sheet(600, 60)
+    t_build = time.perf_counter() - t0
     kr = Kernels(at)
     kr.check()
-    lines = []
+    lines = [f"Fig. 1 sheet built (aseleaf.strip: lattice, calculator, Atoms) in {t_build:.3f} s "
+             f"({load_average()})"]
     for label, spin in (("quiet", False), ("other core busy", True)):
         if spin and not busy:
             continue

@@ -15,12 +15,7 @@ from typing import Any
 
 import numpy as np
 from ase import Atoms
-from ase.calculators.calculator import (
-    Calculator,
-    PropertyNotImplementedError,
-    all_changes,
-    compare_atoms,
-)
+from ase.calculators.calculator import Calculator, PropertyNotImplementedError, all_changes
 
 from . import _kernels
 from .errors import InputError
@@ -112,24 +107,30 @@ class LeafCalculator(Calculator):
                 "out": np.zeros((nt, 3))}
 
     def check_state(self, atoms, tol=1e-15):
-        """ASE's check (:func:`~ase.calculators.calculator.compare_atoms`), positions compiled.
+        """What changed since the last calculation: ASE's ``compare_atoms``, made cheap.
 
-        ``np.allclose`` on the (N, 3) positions cost several times the kernel
-        each step; here they are equal (``np.array_equal``) or pass
-        :func:`aseleaf._kernels.close`, the same test as ASE's, |a − b| ≤ tol
-        elementwise, which stops at the first atom that moved.
+        The same test, property by property in ``all_changes`` (an array only on
+        one side is a change; arrays are equal or within tol elementwise), but
+        ``np.allclose`` only when ``np.array_equal`` fails, and on the (N, 3)
+        positions a compiled loop that stops at the first atom that moved:
+        ASE's own check cost more than the kernel each step.
         """
         if self.atoms is None:
             return all_changes[:]
-        ignored = set(self.ignored_changes)
-        changes = compare_atoms(self.atoms, atoms, tol=tol,
-                                excluded_properties=ignored | {"positions", "numbers"})
-        for name in ("positions", "numbers"):
+        old, ignored, changes = self.atoms, set(self.ignored_changes), []
+        for name in all_changes:
             if name in ignored:
                 continue
-            a, b = self.atoms.arrays[name], atoms.arrays[name]
-            if a.shape != b.shape or not (np.array_equal(a, b) or name == "positions" and
-                                          _kernels.close(a.reshape(-1), b.reshape(-1), tol)):
+            if name in ("cell", "pbc"):
+                a, b = np.asarray(getattr(old, name)), np.asarray(getattr(atoms, name))
+            elif (name in old.arrays) != (name in atoms.arrays):
+                changes.append(name)
+                continue
+            elif name not in old.arrays:
+                continue
+            else:
+                a, b = old.arrays[name], atoms.arrays[name]
+            if not _same(a, b, tol):
                 changes.append(name)
         return changes
 
@@ -216,6 +217,17 @@ class LeafCalculator(Calculator):
 
 
 _EMPTY = np.empty(0)
+
+
+def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
+    """ASE's ``equal(a, b, atol=tol)``: same shape, each element equal or within tol."""
+    if a.shape != b.shape:
+        return False
+    if np.array_equal(a, b):
+        return True
+    if a.dtype == b.dtype == np.float64 and a.flags.c_contiguous and b.flags.c_contiguous:
+        return bool(_kernels.close(a.reshape(-1), b.reshape(-1), tol))
+    return bool(np.allclose(a, b, rtol=0, atol=tol))
 
 
 def _state_copy(atoms: Atoms, into: Atoms | None = None) -> Atoms:

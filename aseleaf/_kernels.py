@@ -709,6 +709,16 @@ def close(a, b, tol):  # pragma: no cover - numba
     return True
 
 
+@njit(cache=True, fastmath=True)
+def max_norm2(v):  # pragma: no cover - numba
+    """max_i |v_i|² over the rows of a flat array read as (n/3, 3): one pass, no temporaries."""
+    big = 0.0
+    for t in range(0, len(v) - 2, 3):
+        r2 = v[t] * v[t] + v[t + 1] * v[t + 1] + v[t + 2] * v[t + 2]
+        big = r2 if r2 > big else big
+    return big
+
+
 def energy_forces_numpy(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, K=1.0, a=1.0):
     """Plain NumPy Eq. `energy2`: (energy, forces_i3, virial_6), the reference and baseline.
 

@@ -253,5 +253,7 @@ def _state_copy(atoms: Atoms, into: Atoms | None = None) -> Atoms:
 
 def fmax(forces: np.ndarray) -> float:
     """max_i |F_i|: the largest force on any atom (ASE's convergence measure), 0 for none."""
-    f = np.asarray(forces, dtype=float)
-    return float(np.sqrt(np.einsum("ij,ij->i", f, f)).max()) if len(f) else 0.0
+    f = np.ascontiguousarray(forces, dtype=float).reshape(-1)
+    if len(f) % 3:
+        raise ValueError(f"forces must be (n, 3) or a flat array of 3n values, not {len(f)}")
+    return float(np.sqrt(_kernels.max_norm2(f)))

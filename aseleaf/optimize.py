@@ -30,7 +30,10 @@ from __future__ import annotations
 
 import numpy as np
 from ase.optimize.optimize import DEFAULT_MAX_STEPS, OptimizableAtoms, Optimizer
+from ase.utils.abc import Optimizable
 from numba import njit
+
+from ._kernels import max_norm2
 
 __all__ = ["OneCallOptimizer", "LBFGSB", "LeafLBFGS"]
 
@@ -74,6 +77,13 @@ class OneCallOptimizer(Optimizer):
             self.call_observers()
             converged = self.gradient_converged(gradient)
             yield converged
+
+    def gradient_converged(self, gradient) -> bool:
+        """ASE's test, max over atoms of |gradient| < fmax, by one compiled pass."""
+        if type(self.optimizable).gradient_norm is not Optimizable.gradient_norm:
+            return super().gradient_converged(gradient)
+        g = np.ascontiguousarray(gradient, dtype=np.float64).reshape(-1)
+        return bool(np.sqrt(max_norm2(g)) < self.fmax)
 
     def run(self, fmax: float = 0.05, steps: int = DEFAULT_MAX_STEPS) -> bool:
         converged = False
@@ -382,8 +392,7 @@ class LeafLBFGS(OneCallOptimizer):
             self.k = 0
             np.multiply(self.g0, -1.0 / self.alpha, out=self.d)
             self.dg0 = float(np.dot(self.d, self.g0))
-            d3 = self.d.reshape(-1, 3)
-            big = float(np.einsum("ij,ij->i", d3, d3).max())
+            big = max_norm2(self.d)
         longest = float(np.sqrt(big))
         self.stp = min(1.0, self.maxstep / longest) if longest > 0 else 1.0
         _trial(self.x0, self.d, self.stp, self.x)

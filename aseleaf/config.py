@@ -32,7 +32,7 @@ __all__ = ["RunConfig", "load_config", "parse_config", "DEFAULTS"]
 DEFAULTS: dict[str, dict[str, Any]] = {
     "sheet": {"geometry": "strip", "nx": 200, "ny": 12, "layers": 2, "period": None,
               "origin": "center", "a": 1.0, "K": 1.0},
-    "relax": {"optimizer": "FIRE", "fmax": 1e-4, "steps": 100_000, "free_period": False,
+    "relax": {"optimizer": "LeafLBFGS", "fmax": 1e-4, "steps": 100_000, "free_period": False,
               "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
               "traj_interval": 100, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
 }

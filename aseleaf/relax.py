@@ -142,7 +142,7 @@ def relax(
     atoms: Atoms,
     fmax: float = 1e-4,
     steps: int = 100_000,
-    optimizer: str = "FIRE",
+    optimizer: str = "LeafLBFGS",
     trajectory: str | Path | None = None,
     logfile: str | Path | None = None,
     free_period: bool = False,
@@ -177,7 +177,9 @@ def relax(
     optimizer : str
         A name of :data:`aseleaf.optimizers.OPTIMIZERS` (FIRE, FIRE2, LBFGS,
         PreconLBFGS, BFGS of ASE; LeafLBFGS, LBFGSB of :mod:`aseleaf.optimize`);
-        ``maxstep`` is passed to it when given.
+        ``maxstep`` is passed to it when given. The default, LeafLBFGS, reached
+        fmax 1e-4 in the fewest steps and least time on the strip, Fig. 1 and
+        trumpet cases measured (README, "Speed").
     trajectory, traj_interval
         An ASE trajectory, a frame every ``traj_interval`` steps and the last
         (``info["step"]`` is its step), with the calculator's parameters, so

@@ -17,7 +17,7 @@ period = 15.0
 sqrt_gxx = "1 - y/30"
 [relax]
 fmax = 1e-3
-steps = 400
+steps = 100
 initial = "flat"
 noise = 0.01
 """
@@ -39,7 +39,7 @@ def test_relax_writes_traj_and_summary_and_info_reads_it(tmp_path, capsys):
     assert SUMMARY_KEYS <= set(summary)
     assert summary["n_atoms"] == 16 * 4 * 2 and summary["period"] == 15.0
     assert summary["config"]["metric"] == {"kind": "expression", "sqrt_gxx": "1 - y/30"}
-    assert summary["config"]["relax"]["steps"] == 400
+    assert summary["config"]["relax"]["steps"] == 100
     assert "energy" in capsys.readouterr().out
     assert main(["info", str(out / "leaf.traj"), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
@@ -180,7 +180,7 @@ def test_relax_says_plainly_whether_it_converged(tmp_path, capsys):
     assert main(["relax", str(tight), "--out", str(tmp_path / "b")]) == EXIT_NOT_CONVERGED
     out, err = capsys.readouterr()
     assert out.splitlines()[-1].startswith("not converged: energy")
-    assert "steps 400 of 400" in out and "FIRE to fmax 0.001 in at most 400 steps" in err
+    assert "steps 100 of 100" in out and "LeafLBFGS to fmax 0.001 in at most 100 steps" in err
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert summary["status"] == "not converged" and not summary["converged"]
 

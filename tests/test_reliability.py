@@ -52,7 +52,7 @@ def test_resumed_run_follows_the_uninterrupted_one(tmp_path, optimizer, free_per
 def test_resume_refuses_a_changed_run(tmp_path):
     ck = tmp_path / "ck.npz"
     aseleaf.relax(_strip(), steps=20, checkpoint=ck, progress=False, handle_signals=False)
-    with pytest.raises(InputError, match="optimizer: 'FIRE' -> 'LBFGS'"):
+    with pytest.raises(InputError, match="optimizer: 'LeafLBFGS' -> 'LBFGS'"):
         aseleaf.relax(_strip(), steps=40, optimizer="LBFGS", checkpoint=ck, resume=True,
                       progress=False)
     other = aseleaf.strip(24, 6, "1 - y/30", period=20.0)
@@ -114,6 +114,10 @@ checkpoint_interval = 100
 """
 
 
+#: steps of the killed runs: fewer than relax()'s default needs for fmax 1e-12 here (2,915)
+KILL_STEPS = 2000
+
+
 def _run(args, **kw):
     return subprocess.Popen([sys.executable, "-m", "aseleaf.cli", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
@@ -131,7 +135,7 @@ def _wait_for(path, proc, timeout=120):
 def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("ref")
     cfg = d / "run.toml"
-    cfg.write_text(CFG.format(steps=3000))
+    cfg.write_text(CFG.format(steps=KILL_STEPS))
     assert main(["relax", str(cfg), "--out", str(d / "out"), "--quiet"]) == EXIT_NOT_CONVERGED
     return cfg, json.loads((d / "out" / "summary.json").read_text())
 
@@ -152,21 +156,22 @@ def test_killed_cli_run_resumes_to_the_same_result(tmp_path, reference, sig):
         assert p.returncode == 130, err
         summary = json.loads((out / "summary.json").read_text())
         assert summary["interrupted"] and not summary["converged"]
-        assert 0 < summary["steps"] < 3000
+        assert 0 < summary["steps"] < KILL_STEPS
     summary_stop = summary["steps"] if sig != signal.SIGKILL else None
     # both forms: --resume DIR, and --resume --out DIR
     form = ["--resume", str(out)] if sig == signal.SIGTERM else ["--resume", "--out", str(out)]
     assert main(["relax", *form, "--quiet"]) == EXIT_NOT_CONVERGED
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["steps"] == ref["steps"] == 3000
+    assert summary["steps"] == ref["steps"] == KILL_STEPS
     assert summary["energy"] == pytest.approx(ref["energy"], rel=1e-9)
     from ase.io import read
 
     steps = [f.info["step"] for f in read(out / "leaf.traj", ":")]
     assert np.all(np.diff(steps) > 0)  # no duplicate, in order
-    assert set(range(0, 3001, 10)) <= set(steps)  # no gap
+    assert set(range(0, KILL_STEPS + 1, 10)) <= set(steps)  # no gap
     # beyond the regular frames at most the frame where a clean stop happened
-    assert len(steps) - 301 == (0 if sig == signal.SIGKILL else int(summary_stop % 10 != 0))
+    clean_stop_frame = 0 if sig == signal.SIGKILL else int(summary_stop % 10 != 0)
+    assert len(steps) - (KILL_STEPS // 10 + 1) == clean_stop_frame
 
 
 def test_resume_with_a_changed_config_says_what_changed(tmp_path, capsys):

@@ -4,7 +4,9 @@
 
 summed once over nearest-neighbour pairs of the sheet, with the metric g
 carried in the rest lengths Δ·g·Δ (see :mod:`aseleaf.lattice`). Energies are
-in units of 𝒦a³ when positions are in units of a.
+in units of 𝒦a³ when positions are in units of a. With ``contact`` the
+self-contact term of :mod:`aseleaf.contact` is added; without it the
+calculator is exactly Eq. `energy2`.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from ase import Atoms
 from ase.calculators.calculator import Calculator, PropertyNotImplementedError, all_changes
 
 from . import _kernels
+from .contact import Contact
+from .contact import resolve as _resolve_contact
 from .errors import InputError
 from .lattice import Lattice, SheetSpec, build_lattice
 from .metric import from_dict
@@ -50,12 +54,18 @@ class LeafCalculator(Calculator):
         A metric's :meth:`~aseleaf.metric.Metric.todict` (or a Metric).
     K : float
         The modulus 𝒦 (energy per volume); energies are in 𝒦a³.
+    contact : None, bool or dict
+        The optional self-contact term of :mod:`aseleaf.contact`: None or
+        False (the default) leaves it out entirely; True takes its defaults
+        (radius a, stiffness 1, exclusion 4a, skin 0.5a); a dict sets some of
+        ``radius``, ``stiffness``, ``exclusion``, ``skin``. Stored resolved.
 
     Raises
     ------
     InputError
         Without sheet or metric, for K ≤ 0, for a metric that is not
-        positive definite on the sheet, or for Atoms of another size.
+        positive definite on the sheet, for bad contact parameters, or for
+        Atoms of another size.
 
     Notes
     -----
@@ -66,30 +76,47 @@ class LeafCalculator(Calculator):
     """
 
     implemented_properties = ["energy", "free_energy", "forces", "stress", "energies"]
-    default_parameters: dict[str, Any] = {"K": 1.0, "sheet": None, "metric": None}
+    default_parameters: dict[str, Any] = {"K": 1.0, "sheet": None, "metric": None,
+                                          "contact": None}
     nolabel = True
 
     def __init__(self, sheet: dict | SheetSpec | None = None, metric=None, K: float = 1.0,
-                 **kwargs):
+                 contact: bool | dict | None = None, **kwargs):
         if sheet is None or metric is None:
             raise InputError("LeafCalculator needs sheet= (nx, ny, layers, ...) and metric=")
         if isinstance(sheet, SheetSpec):
             sheet = sheet.todict()
         if not (isinstance(K, int | float) and K > 0):
             raise InputError(f"K must be a positive number, got {K!r}")
+        contact = _resolve_contact(contact, float(dict(sheet).get("a", 1.0)))
         super().__init__(sheet=dict(sheet), metric=from_dict(metric).todict(), K=float(K),
-                         **kwargs)
+                         contact=contact, **kwargs)
 
     def set(self, **kwargs):
+        if "contact" in kwargs:
+            sheet = kwargs.get("sheet", self.parameters.get("sheet")) or {}
+            kwargs["contact"] = _resolve_contact(kwargs["contact"], float(sheet.get("a", 1.0)))
         changed = super().set(**kwargs)
         if changed and {"sheet", "metric"} & set(changed):
             for name in ("lattice", "_scratch"):
                 self.__dict__.pop(name, None)
+        if changed and {"sheet", "metric", "K", "contact"} & set(changed):
+            self.__dict__.pop("contact_term", None)
         return changed
 
     def todict(self) -> dict[str, Any]:
         p = self.parameters
-        return {"sheet": dict(p["sheet"]), "metric": dict(p["metric"]), "K": p["K"]}
+        c = p.get("contact")
+        return {"sheet": dict(p["sheet"]), "metric": dict(p["metric"]), "K": p["K"],
+                "contact": None if c is None else dict(c)}
+
+    @cached_property
+    def contact_term(self) -> Contact | None:
+        """The self-contact term (:mod:`aseleaf.contact`) and its Verlet list, or None."""
+        c = self.parameters.get("contact")
+        if c is None:
+            return None
+        return Contact(self.lattice.spec, self.parameters["metric"], c, self.parameters["K"])
 
     @cached_property
     def lattice(self) -> Lattice:
@@ -160,6 +187,8 @@ class LeafCalculator(Calculator):
         sum_d2, virial_6 = self._evaluate(pos_i3, cellx_3, 2 * K / a, K / (4 * a),
                                           "energies" in properties, want_v)
         energy = K / (2 * a) * sum_d2
+        if self.contact_term is not None:  # absent: not a single operation more (bit-identical)
+            energy += self._add_contact(pos_i3, cellx_3, "energies" in properties, virial_6)
         self.results["energy"] = energy
         self.results["free_energy"] = energy
         self.results["forces"] = self._scratch["forces"]
@@ -167,6 +196,13 @@ class LeafCalculator(Calculator):
             self.results["energies"] = self._scratch["energies"]
         if want_v:
             self.results["stress"] = virial_6 / volume
+
+    def _add_contact(self, pos_i3, cellx_3, want_e, virial_6) -> float:
+        """The contact energy E_c; its forces, per-atom energies and virial added in place."""
+        sc = self._scratch
+        return self.contact_term.evaluate(pos_i3, cellx_3, sc["forces"],
+                                          sc["energies"] if want_e else _EMPTY,
+                                          _EMPTY if virial_6 is None else virial_6)
 
     def _evaluate(self, pos_i3, cellx_3, scale, escale, want_e, want_v):
         """(Σ_b d², Σ_b g_b ⊗ u_b (g_b = scale·d_b u_b) or None), forces (×scale) in the scratch.

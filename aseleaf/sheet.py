@@ -39,17 +39,18 @@ def _cell(spec: SheetSpec, X_i3: np.ndarray) -> np.ndarray:
 
 def make_sheet(spec: SheetSpec, metric: Metric | dict | str, K: float = 1.0,
                start: str = "flat", noise: float = 0.0, seed: int | None = 0,
-               **options) -> Atoms:
+               contact: bool | dict | None = None, **options) -> Atoms:
     """Atoms for ``spec`` under ``metric``, calculator attached, in the shape of ``start``.
 
     ``start`` names a shape of :mod:`aseleaf.starts` (``noise``, ``seed`` and
     ``options`` are its options); the default is the ideal flat sheet.
+    ``contact`` is the calculator's self-contact option (:mod:`aseleaf.contact`).
     """
     metric = parse(metric) if isinstance(metric, str) else from_dict(metric)
     bad = starts.problems(start, spec, metric, {k: v for k, v in options.items()})
     if bad:
         raise InputError("; ".join(bad))
-    calc = LeafCalculator(sheet=spec.todict(), metric=metric.todict(), K=K)
+    calc = LeafCalculator(sheet=spec.todict(), metric=metric.todict(), K=K, contact=contact)
     lat = calc.lattice
     atoms = Atoms(
         symbols=["C"] * len(lat.material_i3),
@@ -66,7 +67,8 @@ def make_sheet(spec: SheetSpec, metric: Metric | dict | str, K: float = 1.0,
 
 def strip(nx: int, ny: int, metric: Metric | dict | str, period: float | None = None,
           layers: int = 2, origin: str = "center", a: float = 1.0, K: float = 1.0,
-          start: str = "flat", noise: float = 0.0, seed: int | None = 0, **options) -> Atoms:
+          start: str = "flat", noise: float = 0.0, seed: int | None = 0,
+          contact: bool | dict | None = None, **options) -> Atoms:
     """A strip nx atoms long, ny rows wide, ``layers`` layers thick (Sec. III).
 
     Parameters
@@ -86,6 +88,10 @@ def strip(nx: int, ny: int, metric: Metric | dict | str, period: float | None = 
         A starting shape of :mod:`aseleaf.starts` (flat, analytic, waves);
         ``noise`` (units of a), ``seed`` and ``options`` are passed to it.
         The default is the ideal flat strip, compressed uniformly into λ.
+    contact : None, bool or dict
+        Self-contact (:mod:`aseleaf.contact`): True for the defaults (radius a,
+        stiffness 1, exclusion 4a), a dict of ``radius``, ``stiffness``,
+        ``exclusion``, ``skin``; None (default) for Eq. `energy2` alone.
 
     Returns
     -------
@@ -100,16 +106,18 @@ def strip(nx: int, ny: int, metric: Metric | dict | str, period: float | None = 
     ------
     InputError
         For a bad size, period, origin, metric (not positive definite on the
-        sheet) or a start that does not apply.
+        sheet), contact option or a start that does not apply.
     """
     spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="strip", period=period,
                      origin=origin, a=a)
-    return make_sheet(spec, metric, K=K, start=start, noise=noise, seed=seed, **options)
+    return make_sheet(spec, metric, K=K, start=start, noise=noise, seed=seed, contact=contact,
+                      **options)
 
 
 def cylinder(nx: int, ny: int, metric: Metric | dict | str, layers: int = 2,
              origin: str = "edge", a: float = 1.0, K: float = 1.0, start: str = "flat",
-             noise: float = 0.0, seed: int | None = 0, **options) -> Atoms:
+             noise: float = 0.0, seed: int | None = 0, contact: bool | dict | None = None,
+             **options) -> Atoms:
     """The sheet closed on itself in x: circumference nx·a, radius R∞ = nx·a/2π (Sec. II).
 
     Parameters
@@ -126,6 +134,8 @@ def cylinder(nx: int, ny: int, metric: Metric | dict | str, layers: int = 2,
         which long sheets need: on the cylinder their narrow end starts
         stretched many times its rest length. ``noise`` (radial, units of a)
         and ``seed`` go to the start.
+    contact : None, bool or dict
+        Self-contact, as for :func:`strip`.
 
     Returns
     -------
@@ -137,7 +147,8 @@ def cylinder(nx: int, ny: int, metric: Metric | dict | str, layers: int = 2,
                          "cylinder of radius R∞); valid starts for a cylinder are 'flat' and "
                          "'taper'")
     spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="cylinder", origin=origin, a=a)
-    return make_sheet(spec, metric, K=K, start=start, noise=noise, seed=seed, **options)
+    return make_sheet(spec, metric, K=K, start=start, noise=noise, seed=seed, contact=contact,
+                      **options)
 
 
 def load(path: str | Path, index: int = -1) -> Atoms:
@@ -157,7 +168,8 @@ def load(path: str | Path, index: int = -1) -> Atoms:
     ase.Atoms
         The frame with a live :class:`~aseleaf.calculator.LeafCalculator`
         (``ase.io.read`` gives a SinglePointCalculator, which cannot evaluate
-        a moved sheet), ready to relax further or evaluate.
+        a moved sheet), ready to relax further or evaluate; its self-contact
+        term, if the frame was written with one, restored.
 
     Raises
     ------
@@ -171,8 +183,10 @@ def load(path: str | Path, index: int = -1) -> Atoms:
     if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
         raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
                          "LeafCalculator sheet and metric")
+    contact = params.get("contact")
     new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
-                         K=params.get("K", 1.0))
+                         K=params.get("K", 1.0), contact=None if contact is None else
+                         dict(contact))
     if len(atoms) != len(new.lattice.material_i3):
         raise InputError(f"{str(path)!r}: {len(atoms)} atoms do not match its sheet "
                          f"({len(new.lattice.material_i3)} atoms)")

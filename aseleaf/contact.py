@@ -1,0 +1,434 @@
+"""Self-contact: an excluded-volume term between parts of the sheet far apart at rest.
+
+Eq. `energy2` has no self-avoidance: folds of a relaxed sheet can pass through
+each other. This optional term (``strip(..., contact=True)``) adds a one-sided
+bond of Eq. `energy2`'s own form between every pair of atoms that are far
+apart along the sheet at rest and close in space,
+
+    E_c = s𝒦/(2a) Σ_{(i,j) far} [min(0, |u_ij|² − r_c²)]²,
+
+u_ij = x_j + n c − x_i (n the image across the x period c = cell[0]). Its
+value and first derivative vanish at |u| = r_c, so it is C¹ there; like
+Eq. `energy2` it is a polynomial in the positions (no square root).
+
+**Far apart at rest.** A pair is *far* when its rest distance
+D² = Δ·ḡ·Δ exceeds the exclusion m, with Δ the material vector (the nearest
+material image on a cylinder; the image that matches the deformed one on an
+x-periodic strip) and ḡ the mean of the metric at the two atoms (g_zz = 1).
+Bonded and nearby atoms are never far. The rest distance, not the bare
+material distance, is what matters: on the far side of Fig. `Membrane_setup`
+√g_xx = 0.08, so atoms 12 a apart in the material are 1 a apart at rest.
+
+**Defaults** (for lattice spacing a; two layers are t = a√(2/3) ≈ 0.82 a thick):
+
+* ``radius`` r_c = a, the nearest-neighbour distance: distant parts come no
+  closer than neighbouring atoms of the lattice, so two sheets pressed
+  together stack as the layers do (a layer spacing a√(2/3) between their
+  outer layers, mid-surfaces 2t apart for two layers). It exceeds a/√3, the
+  distance from a lattice triangle's centre to its corners, so every point of
+  a layer is within r_c of one of its atoms: no atom passes through a layer
+  unrepelled. :func:`overlaps` counts pairs closer than 0.5 a, half of r_c.
+* ``stiffness`` s = 1: a pair pressed to just inside r_c = a is as stiff as a
+  lattice bond (4𝒦a, E'' of Eq. `energy2` at rest), so contact forces are
+  of the sheet's own size and the optimizers' step sizes still suit it.
+* ``exclusion`` m = 4a (the rest distance of :func:`overlaps`): beyond the
+  bonds (a), second neighbours (√3 a, 2a) and the pairs across the layers
+  (up to 2.2 a), and large enough that a bend brings no pair within r_c
+  unless the sheet folds back on itself: an arc of rest length 4a has a
+  chord ≥ a down to a bending radius of 0.7 a, below the sheet's thickness.
+* ``skin`` 0.5 a of the Verlet list (below).
+
+**Neighbour search.** A Verlet list of the far pairs closer than r_c + skin,
+found by a cell list (cells ≥ r_c + skin, kept in a hash table, so O(N) for
+any shape) and rebuilt only when an atom has moved more than skin/2 since the
+last build, or the cell has changed. The material test is made once, when
+the list is built; a call between rebuilds costs a pass over the positions
+and one over the (few) pairs. Periodic strips are searched in the frame of
+cell[0] with the positions folded into one period, so any period works.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from ase import Atoms
+from numba import njit, uint64
+
+from . import _kernels
+from .errors import InputError
+from .lattice import SheetSpec, material_positions
+from .metric import Metric, from_dict
+
+__all__ = ["ContactSpec", "Contact", "resolve", "problems", "overlaps", "far_pairs", "KEYS"]
+
+#: contact parameters and their defaults in units of the lattice spacing a (stiffness in 𝒦)
+DEFAULTS = {"radius": 1.0, "stiffness": 1.0, "exclusion": 4.0, "skin": 0.5}
+KEYS = tuple(DEFAULTS)
+FREE, CELL, CLOSED = 0, 1, 2  # material x: free ends, periodic with a cell, a closed cylinder
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """The contact term's parameters: r_c, s (×𝒦), m and the Verlet skin (lengths absolute)."""
+
+    radius: float = 1.0
+    stiffness: float = 1.0
+    exclusion: float = 4.0
+    skin: float = 0.5
+
+    def todict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def problems(contact: Any, a: float = 1.0) -> list[str]:
+    """Every problem with a ``contact`` option (None, a bool or a dict of :data:`KEYS`)."""
+    if contact is None or isinstance(contact, bool):
+        return []
+    if not isinstance(contact, dict):
+        return [f"contact must be true, false or a table of {', '.join(KEYS)}; got "
+                f"{contact!r}"]
+    out = [f"unknown contact key {k!r}; valid keys are {', '.join(KEYS)}"
+           for k in sorted(set(contact) - set(KEYS), key=str)]
+    p = {k: DEFAULTS[k] * (1.0 if k == "stiffness" else a) for k in KEYS}
+    for k in KEYS:
+        v = contact.get(k, p[k])
+        ok = (not isinstance(v, bool) and isinstance(v, int | float | np.integer | np.floating)
+              and math.isfinite(v) and (v >= 0 if k == "skin" else v > 0))
+        if not ok:
+            what = "≥ 0" if k == "skin" else "> 0"
+            out.append(f"contact {k} = {v!r} must be a finite number {what} (default "
+                       f"{p[k]:g})")
+        else:
+            p[k] = float(v)
+    if not out and not p["radius"] < p["exclusion"]:
+        out.append(f"contact radius = {p['radius']:g} must be below the exclusion "
+                   f"{p['exclusion']:g} (the rest distance beyond which pairs are repelled), "
+                   "or the sheet at rest would repel itself")
+    return out
+
+
+def resolve(contact: Any, a: float = 1.0) -> dict[str, float] | None:
+    """The contact parameters with defaults filled in (None for off); InputError if bad.
+
+    ``None`` or ``False``: off. ``True``: :data:`DEFAULTS` (lengths × a). A
+    dict: those keys, the rest from the defaults.
+    """
+    bad = problems(contact, a)
+    if bad:
+        raise InputError("; ".join(bad))
+    if contact is None or contact is False:
+        return None
+    given = {} if contact is True else contact
+    return ContactSpec(**{k: float(given.get(k, DEFAULTS[k] * (1.0 if k == "stiffness"
+                                                                 else a))) for k in KEYS}
+                       ).todict()
+
+
+class Contact:
+    """The contact term of one sheet: material data, its Verlet list and its evaluation.
+
+    ``evaluate`` adds the term to forces, per-atom energies and the virial and
+    returns its energy; the list is rebuilt when needed (``rebuilds`` counts).
+    """
+
+    def __init__(self, spec: SheetSpec, metric: Metric | dict, params: dict[str, float],
+                 K: float = 1.0):
+        self.spec, self.params = spec, ContactSpec(**params)
+        X_i3, _ = material_positions(spec)
+        L = spec.material_length
+        x = X_i3[:, 0] % L if spec.periodic else X_i3[:, 0]
+        g = from_dict(metric).tensor(x, X_i3[:, 1])
+        self.material_i3 = X_i3
+        self.g_i3 = np.ascontiguousarray(np.stack([np.broadcast_to(c, x.shape) for c in g], 1),
+                                         dtype=np.float64)
+        self.scale = self.params.stiffness * K / (2 * spec.a)  # E_c = scale Σ (r² − r_c²)²
+        self.mode = FREE if not spec.periodic else CLOSED
+        self.rebuilds = 0
+        self._ref: np.ndarray | None = None
+        self._ref_cell = np.zeros(3)
+        self.i_p = self.j_p = np.empty(0, dtype=np.int64)
+        self.n_p = np.empty(0, dtype=np.int64)
+
+    def pairs(self, pos_i3: np.ndarray, cellx_3: np.ndarray):
+        """(i_p, j_p, n_p): the far pairs within r_c + skin, rebuilt if atoms moved > skin/2."""
+        p = self.params
+        if (self._ref is None or not np.array_equal(cellx_3, self._ref_cell)
+                or _moved(pos_i3, self._ref, (0.5 * p.skin) ** 2)):
+            self.i_p, self.j_p, self.n_p = far_pairs(self, pos_i3, cellx_3, p.radius + p.skin,
+                                                     p.exclusion)
+            self._ref = pos_i3.copy()
+            self._ref_cell = np.array(cellx_3, dtype=np.float64)
+            self.rebuilds += 1
+        return self.i_p, self.j_p, self.n_p
+
+    def evaluate(self, pos_i3: np.ndarray, cellx_3: np.ndarray, forces_i3: np.ndarray,
+                 energies_i: np.ndarray, virial_6: np.ndarray) -> float:
+        """E_c; −∂E_c/∂x into forces_i3, half of each pair's term into energies_i and
+        Σ (∂E_c/∂u) ⊗ u into virial_6 (each skipped when empty)."""
+        i_p, j_p, n_p = self.pairs(pos_i3, cellx_3)
+        r = self.params.radius
+        return _pair_terms(pos_i3, cellx_3, i_p, j_p, n_p, r * r, self.scale, forces_i3,
+                           energies_i, virial_6)
+
+
+def far_pairs(model: Contact, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: float,
+              exclusion: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every pair (i, j, n) closer than ``cutoff`` in space, farther than ``exclusion`` at rest.
+
+    Counted once: i < j, or i = j with n > 0 (an atom and its own image).
+    ``n`` is the image of j across cell[0] for these positions, unwrapped or not.
+    """
+    s = model.spec
+    cellx_3 = np.asarray(cellx_3, dtype=np.float64)
+    lam = float(np.sqrt(cellx_3 @ cellx_3))
+    mode = CELL if lam > 0 else model.mode
+    if mode == CELL:
+        P = np.empty_like(pos_i3)  # one continuous sheet: image n in space is image n in material
+        _kernels.unwrap(pos_i3, cellx_3, s.nx, s.ny, s.layers, P)
+        w = np.rint((pos_i3 - P) @ cellx_3 / lam**2).astype(np.int64)
+        f = np.floor(P @ cellx_3 / lam**2).astype(np.int64)
+        q = (P - f[:, None] * cellx_3) @ _frame(cellx_3 / lam)
+        W, F = f + w, f
+    else:
+        q, W = np.ascontiguousarray(pos_i3, dtype=np.float64), np.zeros(len(pos_i3), np.int64)
+        F = W
+    cell_i3, dims, width = _cells(q, lam, cutoff, mode == CELL)
+    order, start, table_key, table_cell = _hash_cells(_keys(cell_i3, dims))
+    return _search(q, cell_i3, dims, width, lam, W, F, model.material_i3, model.g_i3,
+                   s.material_length, mode, cutoff * cutoff, exclusion * exclusion, order,
+                   start, table_key, table_cell)
+
+
+def _frame(e1: np.ndarray) -> np.ndarray:
+    """An orthonormal frame (columns e1, e2, e3) whose first axis is e1."""
+    t = np.eye(3)[int(np.argmin(np.abs(e1)))]
+    e2 = np.cross(e1, t)
+    e2 /= np.linalg.norm(e2)
+    return np.ascontiguousarray(np.column_stack([e1, e2, np.cross(e1, e2)]))
+
+
+def overlaps(atoms: Atoms, distance: float = 0.5, material_distance: float = 4.0) -> int:
+    """The number of atoms within ``distance`` of an atom more than ``material_distance`` away
+    at rest (the rest distance D of this module's docstring, the material distance where g = 1).
+
+    ``atoms`` is an aseleaf sheet (its LeafCalculator carries the sheet and metric).
+    """
+    params = getattr(getattr(atoms, "calc", None), "parameters", None) or {}
+    if "sheet" not in params or "metric" not in params:
+        raise InputError("overlaps() needs an aseleaf sheet (Atoms from aseleaf.strip, "
+                         "cylinder or load)")
+    for name, v in (("distance", distance), ("material_distance", material_distance)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+            raise InputError(f"{name} must be a positive number, got {v!r}")
+    spec = SheetSpec(**params["sheet"])
+    model = Contact(spec, params["metric"], resolve(True, spec.a))
+    pos = np.ascontiguousarray(atoms.positions, dtype=np.float64)
+    cellx = np.array(atoms.cell[0], dtype=np.float64) if atoms.pbc[0] else np.zeros(3)
+    i_p, j_p, _ = far_pairs(model, pos, cellx, float(distance), float(material_distance))
+    return int(np.unique(np.concatenate([i_p, j_p])).size)
+
+
+# ---------------------------------------------------------------------------
+# Numba kernels
+# ---------------------------------------------------------------------------
+@njit(cache=True)
+def _moved(pos, ref, limit2):  # pragma: no cover - numba
+    """Whether any atom has moved more than √limit2 from ref (or the sizes differ)."""
+    if pos.shape != ref.shape:
+        return True
+    for i in range(len(pos)):
+        d0, d1, d2 = pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2]
+        if d0 * d0 + d1 * d1 + d2 * d2 > limit2:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _pair_terms(pos, cellx, i_p, j_p, n_p, rc2, scale, forces, energies,
+                vir):  # pragma: no cover - numba
+    """Σ scale (r² − r_c²)² over the pairs with r < r_c; forces, energies, virial added."""
+    e = 0.0
+    for p in range(len(i_p)):
+        i, j, n = i_p[p], j_p[p], n_p[p]
+        ux = pos[j, 0] + n * cellx[0] - pos[i, 0]
+        uy = pos[j, 1] + n * cellx[1] - pos[i, 1]
+        uz = pos[j, 2] + n * cellx[2] - pos[i, 2]
+        d = ux * ux + uy * uy + uz * uz - rc2
+        if d >= 0.0:
+            continue
+        t = scale * d * d
+        e += t
+        g = 4.0 * scale * d  # ∂E/∂u = g u
+        forces[i, 0] += g * ux
+        forces[i, 1] += g * uy
+        forces[i, 2] += g * uz
+        forces[j, 0] -= g * ux
+        forces[j, 1] -= g * uy
+        forces[j, 2] -= g * uz
+        if energies.size > 0:
+            energies[i] += 0.5 * t
+            energies[j] += 0.5 * t
+        if vir.size > 0:
+            vir[0] += g * ux * ux
+            vir[1] += g * uy * uy
+            vir[2] += g * uz * uz
+            vir[3] += g * uy * uz
+            vir[4] += g * ux * uz
+            vir[5] += g * ux * uy
+    return e
+
+
+@njit(cache=True)
+def _cells(q, lam, cutoff, periodic):  # pragma: no cover - numba
+    """Cell coordinates (N, 3) of q, grid dims (3,) and the x cell width.
+
+    Cells are ≥ cutoff wide; periodic: q[:, 0] ∈ [0, λ) in ⌊λ/cutoff⌋ (≥ 1) cells.
+    """
+    n = len(q)
+    lo, hi = np.empty(3), np.empty(3)
+    for a in range(3):
+        lo[a], hi[a] = q[:, a].min(), q[:, a].max()
+    dims = np.empty(3, dtype=np.int64)
+    width = cutoff
+    if periodic:
+        dims[0] = max(1, int(lam // cutoff))
+        width = lam / dims[0]
+        lo[0] = 0.0
+    else:
+        dims[0] = int((hi[0] - lo[0]) // cutoff) + 1
+    for a in (1, 2):
+        dims[a] = int((hi[a] - lo[a]) // cutoff) + 1
+    cell = np.empty((n, 3), dtype=np.int64)
+    for i in range(n):
+        cell[i, 0] = min(max(int((q[i, 0] - lo[0]) // width), 0), dims[0] - 1)
+        for a in (1, 2):
+            cell[i, a] = min(int((q[i, a] - lo[a]) // cutoff), dims[a] - 1)
+    return cell, dims, width
+
+
+@njit(cache=True)
+def _keys(cell, dims):  # pragma: no cover - numba
+    """One int64 key per cell coordinate: (cx·ny + cy)·nz + cz."""
+    out = np.empty(len(cell), dtype=np.int64)
+    for i in range(len(cell)):
+        out[i] = (cell[i, 0] * dims[1] + cell[i, 1]) * dims[2] + cell[i, 2]
+    return out
+
+
+@njit(cache=True)
+def _slot(table_key, key):  # pragma: no cover - numba
+    """The slot of ``key`` in the open-addressing table (its own, or the empty one it goes to)."""
+    mask = uint64(len(table_key) - 1)
+    h = (uint64(key) * uint64(11400714819323198485)) >> uint64(32)
+    h &= mask
+    while table_key[h] != -1 and table_key[h] != key:
+        h = (h + uint64(1)) & mask
+    return h
+
+
+@njit(cache=True)
+def _hash_cells(keys):  # pragma: no cover - numba
+    """Atoms sorted by cell (counting sort): (order, start, table_key, table_cell).
+
+    Cell c (numbered as first seen) holds order[start[c]:start[c + 1]]; the
+    hash table maps a key to its cell (table_key −1: empty slot).
+    """
+    n = len(keys)
+    size = 2
+    while size < 2 * n:
+        size *= 2
+    table_key = np.full(size, -1, dtype=np.int64)
+    table_cell = np.empty(size, dtype=np.int64)
+    cell_of = np.empty(n, dtype=np.int64)
+    ncell = 0
+    for i in range(n):
+        h = _slot(table_key, keys[i])
+        if table_key[h] == -1:
+            table_key[h] = keys[i]
+            table_cell[h] = ncell
+            ncell += 1
+        cell_of[i] = table_cell[h]
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        start[cell_of[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[cell_of[i]]] = i
+        fill[cell_of[i]] += 1
+    return order, start, table_key, table_cell
+
+
+@njit(cache=True)
+def _far(X, g, L, mode, i, j, n, m2):  # pragma: no cover - numba
+    """Whether atoms i and j (image n of j) are farther than √m2 apart at rest."""
+    dx = X[j, 0] - X[i, 0]
+    if mode == CELL:
+        dx += n * L
+    elif mode == CLOSED:
+        dx -= L * np.round(dx / L)
+    dy, dz = X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+    gxx = 0.5 * (g[i, 0] + g[j, 0])
+    gxy = 0.5 * (g[i, 1] + g[j, 1])
+    gyy = 0.5 * (g[i, 2] + g[j, 2])
+    return gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz > m2
+
+
+@njit(cache=True)
+def _search(q, cell, dims, width, lam, W, F, X, g, L, mode, cut2, m2, order, start,
+            table_key, table_cell):  # pragma: no cover - numba
+    """The far pairs within √cut2 of each other: (i_p, j_p, n_p) (see :func:`far_pairs`).
+
+    Atom j's image k across the period (frame x) is n = k + W_i − W_j in the
+    given positions and k + F_i − F_j in the material.
+    """
+    periodic = mode == CELL
+    reach = int(np.ceil(np.sqrt(cut2) / width)) if periodic else 1
+    cap = 1024
+    i_p, j_p, n_p = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
+                     np.empty(cap, dtype=np.int64))
+    m = 0
+    for i in range(len(q)):
+        for dx in range(-reach, reach + 1):
+            cx, k = cell[i, 0] + dx, 0
+            if periodic:
+                k = cx // dims[0]
+                cx -= k * dims[0]
+            elif cx < 0 or cx >= dims[0]:
+                continue
+            for cy in range(max(cell[i, 1] - 1, 0), min(cell[i, 1] + 2, dims[1])):
+                for cz in range(max(cell[i, 2] - 1, 0), min(cell[i, 2] + 2, dims[2])):
+                    key = (cx * dims[1] + cy) * dims[2] + cz
+                    h = _slot(table_key, key)
+                    if table_key[h] == -1:
+                        continue
+                    c = table_cell[h]
+                    for t in range(start[c], start[c + 1]):
+                        j = order[t]
+                        n = k + W[i] - W[j]
+                        if j < i or (j == i and n <= 0):
+                            continue
+                        ux = q[j, 0] + k * lam - q[i, 0]
+                        uy, uz = q[j, 1] - q[i, 1], q[j, 2] - q[i, 2]
+                        if ux * ux + uy * uy + uz * uz >= cut2:
+                            continue
+                        if not _far(X, g, L, mode, i, j, k + F[i] - F[j], m2):
+                            continue
+                        if m == cap:
+                            cap *= 2
+                            i_p, j_p, n_p = _grow(i_p, cap), _grow(j_p, cap), _grow(n_p, cap)
+                        i_p[m], j_p[m], n_p[m] = i, j, n
+                        m += 1
+    return i_p[:m].copy(), j_p[:m].copy(), n_p[:m].copy()
+
+
+@njit(cache=True)
+def _grow(a, cap):  # pragma: no cover - numba
+    out = np.empty(cap, dtype=a.dtype)
+    out[:len(a)] = a
+    return out

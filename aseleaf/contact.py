@@ -147,10 +147,27 @@ class Contact:
         self.scale = self.params.stiffness * K / (2 * spec.a)  # E_c = scale Σ (r² − r_c²)²
         self.mode = FREE if not spec.periodic else CLOSED
         self.rebuilds = 0
+        self._blocks: dict[tuple[float, float], tuple[np.ndarray, ...]] = {}
         self._ref: np.ndarray | None = None
         self._ref_cell = np.zeros(3)
         self.i_p = self.j_p = np.empty(0, dtype=np.int64)
         self.n_p = np.empty(0, dtype=np.int64)
+
+    def blocks(self, cutoff: float, exclusion: float) -> tuple[np.ndarray, ...]:
+        """Lattice blocks for a search to ``cutoff`` past ``exclusion``: (order, start, rest).
+
+        A block is a run of columns of one row, all layers; block b holds atoms
+        order[start[b]:start[b + 1]], and rest[b] = (x, y, z ranges of their
+        material positions, max g_xx, |g_xy|, g_yy). Its run is as long as keeps
+        its rest diameter below (exclusion − cutoff)/2: two such blocks within
+        cutoff of each other in a sheet near rest are then nearer than the
+        exclusion and skipped without looking at their atoms.
+        """
+        key = (float(cutoff), float(exclusion))
+        if key not in self._blocks:
+            self._blocks[key] = _lattice_blocks(self.spec, self.material_i3, self.g_i3,
+                                                0.5 * (exclusion - cutoff))
+        return self._blocks[key]
 
     def pairs(self, pos_i3: np.ndarray, cellx_3: np.ndarray):
         """(i_p, j_p, n_p): the far pairs within r_c + skin, rebuilt if atoms moved > skin/2."""
@@ -180,26 +197,54 @@ def far_pairs(model: Contact, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: f
 
     Counted once: i < j, or i = j with n > 0 (an atom and its own image).
     ``n`` is the image of j across cell[0] for these positions, unwrapped or not.
+    The search goes by blocks of the lattice (:meth:`Contact.blocks`): a pair
+    of blocks farther apart in space than ``cutoff``, or all of whose atom
+    pairs are nearer than ``exclusion`` at rest, is skipped whole.
     """
     s = model.spec
     cellx_3 = np.asarray(cellx_3, dtype=np.float64)
     lam = float(np.sqrt(cellx_3 @ cellx_3))
     mode = CELL if lam > 0 else model.mode
+    order, start, rest = model.blocks(cutoff, exclusion)
     if mode == CELL:
         P = np.empty_like(pos_i3)  # one continuous sheet: image n in space is image n in material
         _kernels.unwrap(pos_i3, cellx_3, s.nx, s.ny, s.layers, P)
-        w = np.rint((pos_i3 - P) @ cellx_3 / lam**2).astype(np.int64)
-        f = np.floor(P @ cellx_3 / lam**2).astype(np.int64)
-        q = (P - f[:, None] * cellx_3) @ _frame(cellx_3 / lam)
-        W, F = f + w, f
+        w_i = np.rint((pos_i3 - P) @ cellx_3 / lam**2).astype(np.int64)
+        frame = _frame(cellx_3 / lam)
     else:
-        q, W = np.ascontiguousarray(pos_i3, dtype=np.float64), np.zeros(len(pos_i3), np.int64)
-        F = W
-    cell_i3, dims, width = _cells(q, lam, cutoff, mode == CELL)
-    order, start, table_key, table_cell = _hash_cells(_keys(cell_i3, dims))
-    return _search(q, cell_i3, dims, width, lam, W, F, model.material_i3, model.g_i3,
-                   s.material_length, mode, cutoff * cutoff, exclusion * exclusion, order,
-                   start, table_key, table_cell)
+        P, w_i, frame = np.ascontiguousarray(pos_i3, dtype=np.float64), None, np.eye(3)
+    q, fold_i, fold_b, box = _fold(P, cellx_3, lam, frame, order, start, mode == CELL)
+    shift_i = fold_i if w_i is None else fold_i + w_i
+    half = 0.5 * (box[:, 3:] - box[:, :3])
+    reach = cutoff + 2.0 * float(half.max(initial=0.0))
+    cell_b3, dims, width = _cells(0.5 * (box[:, 3:] + box[:, :3]), lam, reach, mode == CELL)
+    border, bstart, table_key, table_cell = _hash_cells(_keys(cell_b3, dims))
+    return _search(q, shift_i, fold_i, fold_b, model.material_i3, model.g_i3,
+                   s.material_length, mode, cutoff * cutoff, exclusion * exclusion, lam,
+                   order, start, box, rest, cell_b3, dims, int(np.ceil(reach / width)),
+                   border, bstart, table_key, table_cell)
+
+
+def _lattice_blocks(spec: SheetSpec, X_i3: np.ndarray, g_i3: np.ndarray,
+                    diameter: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(order, start, rest) of :meth:`Contact.blocks`: column runs of rest diameter ≲ diameter."""
+    nl, ny, nx = spec.layers, spec.ny, spec.nx
+    sx_r = np.sqrt(g_i3[:, 0].reshape(nl, ny, nx).max(axis=(0, 2))) * spec.a  # x spacing at rest
+    y_kr = X_i3[:, 1].reshape(nl, ny, nx)[:, :, 0]
+    across2_r = np.ptp(y_kr, axis=0) ** 2 + np.ptp(X_i3[:, 2]) ** 2  # one column's y, z extent
+    room_r = np.sqrt(np.maximum(diameter**2 - across2_r, 0.0))
+    run_r = np.clip(1 + np.floor(room_r / sx_r), 1, nx).astype(np.int64)
+    first_r = np.concatenate([[0], np.cumsum(-(-nx // run_r))])
+    block_rc = first_r[:-1, None] + np.arange(nx)[None, :] // run_r[:, None]
+    block_i = np.tile(block_rc.ravel(), nl)
+    order = np.argsort(block_i, kind="stable")
+    start = np.concatenate([[0], np.cumsum(np.bincount(block_i, minlength=first_r[-1]))])
+    cols = [X_i3[order, 0], X_i3[order, 1], X_i3[order, 2]]
+    lo = [np.minimum.reduceat(c, start[:-1]) for c in cols]
+    hi = [np.maximum.reduceat(c, start[:-1]) for c in cols]
+    gmax = [np.maximum.reduceat(np.abs(g_i3[order, a]), start[:-1]) for a in range(3)]
+    rest = np.column_stack([lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], *gmax])
+    return order.astype(np.int64), start.astype(np.int64), np.ascontiguousarray(rest)
 
 
 def _frame(e1: np.ndarray) -> np.ndarray:
@@ -365,6 +410,73 @@ def _hash_cells(keys):  # pragma: no cover - numba
 
 
 @njit(cache=True)
+def _fold(P, cellx, lam, frame, order, start, periodic):  # pragma: no cover - numba
+    """Blocks folded into one period: (q, fold_i, fold_b, box).
+
+    Block b's atoms move together by fold_b periods, so that its mean lies in
+    [0, λ) along cell[0]; q are their coordinates in ``frame`` (x along
+    cell[0]) and box[b] = (lo, hi) their bounding box.
+    """
+    n, nb = len(P), len(start) - 1
+    q = np.empty_like(P)
+    fold_i = np.zeros(n, dtype=np.int64)
+    fold_b = np.zeros(nb, dtype=np.int64)
+    box = np.empty((nb, 6))
+    for b in range(nb):
+        f = 0
+        if periodic:
+            s = 0.0
+            for t in range(start[b], start[b + 1]):
+                i = order[t]
+                s += P[i, 0] * cellx[0] + P[i, 1] * cellx[1] + P[i, 2] * cellx[2]
+            f = int(np.floor(s / ((start[b + 1] - start[b]) * lam * lam)))
+        fold_b[b] = f
+        box[b, :3], box[b, 3:] = np.inf, -np.inf
+        for t in range(start[b], start[b + 1]):
+            i = order[t]
+            fold_i[i] = f
+            for a in range(3):
+                v = 0.0
+                for c in range(3):
+                    v += (P[i, c] - f * cellx[c]) * frame[c, a]
+                q[i, a] = v
+                box[b, a] = min(box[b, a], v)
+                box[b, 3 + a] = max(box[b, 3 + a], v)
+    return q, fold_i, fold_b, box
+
+
+@njit(cache=True)
+def _gap2(box, A, B, shift):  # pragma: no cover - numba
+    """The squared distance between the boxes of blocks A and B (B moved by shift along x)."""
+    out = 0.0
+    for a in range(3):
+        s = shift if a == 0 else 0.0
+        gap = max(box[B, a] + s - box[A, 3 + a], box[A, a] - box[B, 3 + a] - s, 0.0)
+        out += gap * gap
+    return out
+
+
+@njit(cache=True)
+def _rest_bound2(rest, A, B, mode, n, L):  # pragma: no cover - numba
+    """An upper bound on D² = Δ·ḡ·Δ over the atom pairs of blocks A and B (B at image n).
+
+    A cylinder takes the least over the images −1, 0, 1 (the atoms' nearest
+    material image is no farther than any one of them).
+    """
+    dy = max(abs(rest[B, 3] - rest[A, 2]), abs(rest[B, 2] - rest[A, 3]))
+    dz = max(abs(rest[B, 5] - rest[A, 4]), abs(rest[B, 4] - rest[A, 5]))
+    gxx, gxy = max(rest[A, 6], rest[B, 6]), max(rest[A, 7], rest[B, 7])
+    gyy = max(rest[A, 8], rest[B, 8])
+    best = np.inf
+    for m in range(-1, 2):
+        if (mode == CLOSED) or m == 0:
+            shift = (n if mode == CELL else m) * L
+            dx = max(abs(rest[B, 1] + shift - rest[A, 0]), abs(rest[B, 0] + shift - rest[A, 1]))
+            best = min(best, gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz)
+    return best
+
+
+@njit(cache=True)
 def _far(X, g, L, mode, i, j, n, m2):  # pragma: no cover - numba
     """Whether atoms i and j (image n of j) are farther than √m2 apart at rest."""
     dx = X[j, 0] - X[i, 0]
@@ -380,55 +492,70 @@ def _far(X, g, L, mode, i, j, n, m2):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _search(q, cell, dims, width, lam, W, F, X, g, L, mode, cut2, m2, order, start,
-            table_key, table_cell):  # pragma: no cover - numba
+def _search(q, shift_i, fold_i, fold_b, X, g, L, mode, cut2, m2, lam, order, start, box, rest,
+            cell, dims, reach, border, bstart, table_key, table_cell):  # pragma: no cover - numba
     """The far pairs within √cut2 of each other: (i_p, j_p, n_p) (see :func:`far_pairs`).
 
-    Atom j's image k across the period (frame x) is n = k + W_i − W_j in the
-    given positions and k + F_i − F_j in the material.
+    Block pairs (A, B at image k across the period) from neighbouring cells of
+    the block grid, then their atoms (:func:`_atom_pairs`).
     """
     periodic = mode == CELL
-    reach = int(np.ceil(np.sqrt(cut2) / width)) if periodic else 1
-    cap = 1024
-    i_p, j_p, n_p = (np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
-                     np.empty(cap, dtype=np.int64))
+    reach = max(reach, 1) if periodic else 1  # x cells to look across: ⌈(cut + 2 h)/width⌉
+    out = (np.empty(1024, dtype=np.int64), np.empty(1024, dtype=np.int64),
+           np.empty(1024, dtype=np.int64))
     m = 0
-    for i in range(len(q)):
+    for A in range(len(start) - 1):
         for dx in range(-reach, reach + 1):
-            cx, k = cell[i, 0] + dx, 0
+            cx, k = cell[A, 0] + dx, 0
             if periodic:
                 k = cx // dims[0]
                 cx -= k * dims[0]
             elif cx < 0 or cx >= dims[0]:
                 continue
-            for cy in range(max(cell[i, 1] - 1, 0), min(cell[i, 1] + 2, dims[1])):
-                for cz in range(max(cell[i, 2] - 1, 0), min(cell[i, 2] + 2, dims[2])):
-                    key = (cx * dims[1] + cy) * dims[2] + cz
-                    h = _slot(table_key, key)
+            for cy in range(max(cell[A, 1] - 1, 0), min(cell[A, 1] + 2, dims[1])):
+                for cz in range(max(cell[A, 2] - 1, 0), min(cell[A, 2] + 2, dims[2])):
+                    h = _slot(table_key, (cx * dims[1] + cy) * dims[2] + cz)
                     if table_key[h] == -1:
                         continue
                     c = table_cell[h]
-                    for t in range(start[c], start[c + 1]):
-                        j = order[t]
-                        n = k + W[i] - W[j]
-                        if j < i or (j == i and n <= 0):
+                    for t in range(bstart[c], bstart[c + 1]):
+                        B = border[t]
+                        if _gap2(box, A, B, k * lam) >= cut2:
                             continue
-                        ux = q[j, 0] + k * lam - q[i, 0]
-                        uy, uz = q[j, 1] - q[i, 1], q[j, 2] - q[i, 2]
-                        if ux * ux + uy * uy + uz * uz >= cut2:
+                        if _rest_bound2(rest, A, B, mode, k + fold_b[A] - fold_b[B], L) <= m2:
                             continue
-                        if not _far(X, g, L, mode, i, j, k + F[i] - F[j], m2):
-                            continue
-                        if m == cap:
-                            cap *= 2
-                            i_p, j_p, n_p = _grow(i_p, cap), _grow(j_p, cap), _grow(n_p, cap)
-                        i_p[m], j_p[m], n_p[m] = i, j, n
-                        m += 1
-    return i_p[:m].copy(), j_p[:m].copy(), n_p[:m].copy()
+                        out, m = _atom_pairs(A, B, k, q, shift_i, fold_i, X, g, L, mode, cut2,
+                                             m2, lam, order, start, out, m)
+    return out[0][:m].copy(), out[1][:m].copy(), out[2][:m].copy()
 
 
 @njit(cache=True)
-def _grow(a, cap):  # pragma: no cover - numba
-    out = np.empty(cap, dtype=a.dtype)
+def _atom_pairs(A, B, k, q, shift_i, fold_i, X, g, L, mode, cut2, m2, lam, order, start, out,
+                m):  # pragma: no cover - numba
+    """The far pairs (i in A, j in B at image k) within √cut2, appended to out at m."""
+    i_p, j_p, n_p = out
+    for s in range(start[A], start[A + 1]):
+        i = order[s]
+        for t in range(start[B], start[B + 1]):
+            j = order[t]
+            n = k + shift_i[i] - shift_i[j]
+            if j < i or (j == i and n <= 0):
+                continue
+            ux = q[j, 0] + k * lam - q[i, 0]
+            uy, uz = q[j, 1] - q[i, 1], q[j, 2] - q[i, 2]
+            if ux * ux + uy * uy + uz * uz >= cut2:
+                continue
+            if not _far(X, g, L, mode, i, j, k + fold_i[i] - fold_i[j], m2):
+                continue
+            if m == len(i_p):
+                i_p, j_p, n_p = _grow(i_p), _grow(j_p), _grow(n_p)
+            i_p[m], j_p[m], n_p[m] = i, j, n
+            m += 1
+    return (i_p, j_p, n_p), m
+
+
+@njit(cache=True)
+def _grow(a):  # pragma: no cover - numba
+    out = np.empty(2 * len(a), dtype=a.dtype)
     out[:len(a)] = a
     return out

@@ -10,6 +10,9 @@ starts. Sections and keys (every key optional but the metric)::
     [start]   the options of the start named by relax.initial (aseleaf.starts),
               e.g. modes = [[6, 0.7, 12.0], [2, 0.3, 36.0]] for "waves";
               its seed and noise are relax.seed and relax.noise
+    [contact] self-contact (aseleaf.contact), on when the section is there:
+              radius, stiffness, exclusion, skin (each optional; defaults
+              a, 1, 4a, 0.5a); an empty [contact] takes the defaults
 """
 
 from __future__ import annotations
@@ -54,11 +57,14 @@ class RunConfig:
     relax: dict[str, Any]
     start: dict[str, Any] = field(default_factory=dict)  # options of the relax.initial start
     source: dict[str, Any] = field(default_factory=dict)  # as written, for summary.json
+    contact: dict[str, float] | None = None  # [contact], resolved; None: no self-contact
 
     def todict(self) -> dict[str, Any]:
         out = {"sheet": self.sheet, "metric": self.metric, "relax": self.relax}
         if self.start:
             out["start"] = self.start
+        if self.contact is not None:
+            out["contact"] = self.contact
         return out
 
     def build(self):
@@ -68,7 +74,7 @@ class RunConfig:
 
         s = dict(self.sheet)
         K = s.pop("K")
-        return make_sheet(SheetSpec(**s), self.metric, K=K)
+        return make_sheet(SheetSpec(**s), self.metric, K=K, contact=self.contact)
 
 
 def load_config(path: str | Path) -> RunConfig:
@@ -90,9 +96,9 @@ def load_config(path: str | Path) -> RunConfig:
 def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
     """Validate a config dict, listing every problem in one :class:`InputError`."""
     errors: list[str] = []
-    for section in sorted(set(data) - {"sheet", "metric", "relax", "start"}):
+    for section in sorted(set(data) - {"sheet", "metric", "relax", "start", "contact"}):
         errors.append(f"unknown section [{section}]; valid sections are [sheet], [metric], "
-                      "[relax], [start]")
+                      "[relax], [start], [contact]")
     merged: dict[str, dict[str, Any]] = {}
     for section, defaults in DEFAULTS.items():
         given = data.get(section, {})
@@ -136,13 +142,16 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
             metric = None
     start = data.get("start", {})
     errors += _start_problems(relax["initial"], start, sheet, metric, errors)
+    contact, bad = _contact(data.get("contact"), sheet)
+    errors += bad
     if len(errors) == 1:
         raise InputError(f"invalid config: {errors[0]}")
     if errors:
         raise InputError(f"invalid config, {len(errors)} problems:\n  - " + "\n  - ".join(errors))
     if isinstance(relax["initial"], str) and relax["initial"].endswith(".traj") and base:
         relax["initial"] = str((base / relax["initial"]).resolve())
-    return RunConfig(sheet=sheet, metric=metric, relax=relax, start=dict(start), source=data)
+    return RunConfig(sheet=sheet, metric=metric, relax=relax, start=dict(start), source=data,
+                     contact=contact)
 
 
 class _Unchecked:
@@ -173,6 +182,19 @@ def _start_problems(initial: Any, options: Any, sheet: dict[str, Any], metric: A
     opts = {k: v for k, v in options.items() if k not in ("seed", "noise")}
     return out + [f"relax.initial = {initial!r}: {p}"
                   for p in starts.problems(initial, spec, metric, opts)]
+
+
+def _contact(given: Any, sheet: dict[str, Any]) -> tuple[dict[str, float] | None, list[str]]:
+    """The [contact] section resolved (None when absent) and its problems."""
+    from . import contact
+
+    if given is None:
+        return None, []
+    if not isinstance(given, dict):
+        return None, [f"[contact] must be a table of {', '.join(contact.KEYS)}, got {given!r}"]
+    a = sheet["a"] if _type_ok("a", sheet.get("a")) and sheet["a"] > 0 else 1.0
+    bad = contact.problems(given, float(a))
+    return (None if bad else contact.resolve(given, float(a))), bad
 
 
 def _relax_problems(r: dict[str, Any]) -> list[str]:

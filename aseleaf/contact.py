@@ -84,13 +84,17 @@ class ContactSpec:
 
 
 def problems(contact: Any, a: float = 1.0) -> list[str]:
-    """Every problem with a ``contact`` option (None, a bool or a dict of :data:`KEYS`)."""
+    """Every problem with a ``contact`` option (None, a bool or a dict of :data:`KEYS`).
+
+    Lengths must be finite and > 0 (the skin ≥ 0), the stiffness > 0, and the
+    radius below the exclusion.
+    """
     if contact is None or isinstance(contact, bool):
         return []
     if not isinstance(contact, dict):
-        return [f"contact must be true, false or a table of {', '.join(KEYS)}; got "
-                f"{contact!r}"]
-    out = [f"unknown contact key {k!r}; valid keys are {', '.join(KEYS)}"
+        return [f"contact = {contact!r} must be true, false or a table of "
+                f"{', '.join(KEYS)}"]
+    out = [f"unknown key contact.{k}; valid keys are {', '.join(KEYS)}"
            for k in sorted(set(contact) - set(KEYS), key=str)]
     p = {k: DEFAULTS[k] * (1.0 if k == "stiffness" else a) for k in KEYS}
     for k in KEYS:
@@ -98,13 +102,13 @@ def problems(contact: Any, a: float = 1.0) -> list[str]:
         ok = (not isinstance(v, bool) and isinstance(v, int | float | np.integer | np.floating)
               and math.isfinite(v) and (v >= 0 if k == "skin" else v > 0))
         if not ok:
-            what = "≥ 0" if k == "skin" else "> 0"
-            out.append(f"contact {k} = {v!r} must be a finite number {what} (default "
-                       f"{p[k]:g})")
+            unit = "𝒦" if k == "stiffness" else "a"
+            out.append(f"contact.{k} = {v!r} must be a finite number "
+                       f"{'≥ 0' if k == 'skin' else '> 0'} (default {DEFAULTS[k]:g} {unit})")
         else:
             p[k] = float(v)
     if not out and not p["radius"] < p["exclusion"]:
-        out.append(f"contact radius = {p['radius']:g} must be below the exclusion "
+        out.append(f"contact.radius = {p['radius']:g} must be below contact.exclusion = "
                    f"{p['exclusion']:g} (the rest distance beyond which pairs are repelled), "
                    "or the sheet at rest would repel itself")
     return out

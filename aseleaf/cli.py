@@ -2,9 +2,9 @@
 
     aseleaf relax CONFIG.toml --out DIR    relax a sheet; DIR/leaf.traj, leaf.glb, summary.json
     aseleaf relax --resume DIR             continue a stopped run from DIR/checkpoint.npz
-    aseleaf info X.traj                    what a trajectory holds
+    aseleaf info X.traj                    what a trajectory holds, overlaps, self-intersections
     aseleaf shoot --sqrt-g0 4/3 --theta-f pi [--json]   Euler–Lagrange solution (Eq. VAR4)
-    aseleaf paper NAME --out DIR [--quick] a figure of the paper by its label (--list)
+    aseleaf paper NAME --out DIR [--quick] [--contact]   a figure of the paper by its label (--list)
     aseleaf export X.traj leaf.glb         mesh of a relaxed sheet (GLB, PLY, STL, OBJ)
     aseleaf plot X.traj [--out PNG]        energy and fmax against optimizer step
 
@@ -65,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("name", nargs="?", help="figure label (see --list)")
     p.add_argument("--out", help="output folder")
     p.add_argument("--quick", action="store_true", help="small sizes, under a minute")
+    p.add_argument("--contact", action="store_true",
+                   help="with the self-contact term at its defaults (aseleaf.contact)")
     p.add_argument("--list", action="store_true", help="list the figures")
     p.set_defaults(func=cmd_paper)
 
@@ -123,9 +125,11 @@ def cmd_relax(args) -> int:
                     "period": float(atoms.cell[0, 0]) if atoms.pbc[0] else None})
     if args.config:
         summary["config_file"] = str(Path(args.config).resolve())
+    from .contact import overlaps
     from .io import write_json_atomic
     from .mesh import export
 
+    summary["overlaps"] = overlaps(atoms)
     summary["mesh"] = str(export(atoms, out / "leaf.glb"))
     write_json_atomic(paths["summary.json"], summary)
     print(f"{summary['status']}: energy {summary['energy']:.6f} K a^3  "
@@ -290,7 +294,8 @@ def cmd_paper(args) -> int:
         return 0
     if not args.out:
         raise InputError("aseleaf paper NAME needs --out DIR")
-    summary = paper.make(args.name, args.out, quick=args.quick)
+    summary = paper.make(args.name, args.out, quick=args.quick,
+                         contact=True if args.contact else None)
     from .io import write_json_atomic
 
     # not NAME.json: a resumable figure keeps its run state there (Membrane_setup.json)
@@ -320,7 +325,9 @@ def cmd_plot(args) -> int:
 
 def cmd_info(args) -> int:
     from .calculator import fmax
+    from .contact import overlaps
     from .io import read_frames
+    from .mesh import self_intersections
     from .sheet import load
 
     atoms = load(args.traj)
@@ -338,6 +345,9 @@ def cmd_info(args) -> int:
         "period": float(atoms.cell[0, 0]) if atoms.pbc[0] else None,
         "energy": float(atoms.get_potential_energy()),
         "fmax": fmax(forces),
+        "contact": calc.parameters.get("contact"),
+        "overlaps": overlaps(atoms),  # atoms within 0.5 a of sheet 4 a away at rest
+        "self_intersections": self_intersections(atoms),  # crossing mid-surface triangles
     }
     if args.json:
         print(json.dumps(info, indent=2))

@@ -52,7 +52,8 @@ if TYPE_CHECKING:
     import trimesh
 
 __all__ = ["FORMATS", "grid_shape", "faces", "boundary_edges", "vertices", "vertex_values",
-           "atom_values", "colors", "color_range", "surface", "export", "self_intersections"]
+           "atom_values", "colors", "color_range", "surface", "export", "self_intersections",
+           "contact_report"]
 
 #: file suffix -> trimesh file type
 FORMATS = {".glb": "glb", ".ply": "ply", ".stl": "stl", ".obj": "obj"}
@@ -296,6 +297,21 @@ def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = Fals
         data = mesh.export(file_type=FORMATS[suffix])
         tmp.write_bytes(data if isinstance(data, bytes) else data.encode())
     return out_path
+
+
+def contact_report(atoms: Atoms) -> dict[str, Any]:
+    """How far a sheet passes through itself: its energy split into Eq. `energy2` and the
+    self-contact term, :func:`aseleaf.contact.overlaps` and :func:`self_intersections`."""
+    from .calculator import LeafCalculator
+    from .contact import overlaps
+
+    params = atoms.calc.todict()
+    bare = atoms.copy()
+    bare.calc = LeafCalculator(**{**params, "contact": None})
+    e_bonds = float(bare.get_potential_energy())
+    return {"contact": params.get("contact"), "energy_energy2": e_bonds,
+            "energy_contact": float(atoms.get_potential_energy()) - e_bonds,
+            "overlaps": overlaps(atoms), "self_intersections": self_intersections(atoms)}
 
 
 def self_intersections(atoms: Atoms, return_pairs: bool = False) -> int | np.ndarray:

@@ -33,14 +33,27 @@ def names() -> list[str]:
     return list(FIGURES)
 
 
-def make(name: str, out: str | Path, quick: bool = False) -> dict[str, Any]:
-    """Make figure ``name`` into folder ``out``; returns its summary."""
+def make(name: str, out: str | Path, quick: bool = False,
+         contact: bool | dict | None = None) -> dict[str, Any]:
+    """Make figure ``name`` into folder ``out``; returns its summary.
+
+    ``contact`` (the self-contact option of :mod:`aseleaf.contact`) goes to
+    figures whose ``make`` takes it (Fig. `Membrane_setup`, Fig. `trumpet`).
+    """
+    import inspect
+
     if name not in FIGURES:
         raise InputError(f"unknown figure {name!r}; the paper's figures are {', '.join(FIGURES)}")
     module = importlib.import_module(f"aseleaf.figures.{FIGURES[name][0]}")
+    takes = "contact" in inspect.signature(module.make).parameters
+    if contact not in (None, False) and not takes:
+        with_it = [n for n, (m, _) in FIGURES.items() if "contact" in inspect.signature(
+            importlib.import_module(f"aseleaf.figures.{m}").make).parameters]
+        raise InputError(f"figure {name!r} takes no contact option; figures with self-contact: "
+                         f"{', '.join(with_it)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    return module.make(out, quick=quick)
+    return module.make(out, quick=quick, **({"contact": contact} if takes and contact else {}))
 
 
 def script(name: str, argv: list[str] | None = None) -> int:

@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -87,6 +87,8 @@ class Setup:
     # waves per period for each term of TERMS, the fast (ℓ = 12) and the slow (ℓ = 36): of the
     # starts tried by examples/membrane_generations.py, 6/2 relaxes to the lowest energy
     waves: tuple[int, ...] = (6, 2)
+    # the self-contact term (aseleaf.contact), resolved; None: Eq. energy2 alone
+    contact: dict[str, float] | None = None
 
     def __post_init__(self):
         if self.start not in STARTS:
@@ -158,7 +160,7 @@ def _sheet(setup: Setup):
     options = {"modes": setup.wave_modes()} if setup.start == "waves" else {}
     return aseleaf.strip(setup.nx, setup.ny, setup.metric(s), period=period, origin="edge",
                          start="waves" if setup.start == "waves" else "flat",
-                         noise=setup.noise, seed=setup.seed, **options)
+                         noise=setup.noise, seed=setup.seed, contact=setup.contact, **options)
 
 
 def _enter_stage(atoms, setup: Setup, s: float, period: float):
@@ -168,7 +170,8 @@ def _enter_stage(atoms, setup: Setup, s: float, period: float):
     atoms.positions[:, 0] *= period / atoms.cell[0, 0]
     atoms.cell[0, 0] = period
     sheet = dict(atoms.calc.parameters["sheet"], period=period)
-    atoms.calc = LeafCalculator(sheet=sheet, metric=setup.metric(s).todict())
+    atoms.calc = LeafCalculator(sheet=sheet, metric=setup.metric(s).todict(),
+                                contact=setup.contact)
     return atoms
 
 
@@ -241,7 +244,7 @@ def draw(atoms, setup: Setup, out: Path, state: dict[str, Any]) -> list[Path]:
     in the paper's lower panel (axes not to scale: x spans 600 a, y 51 a).
     Below, right: height along material rows y ≈ 0, w/6, w/3, w/2 (w the width).
     """
-    note = plots.quick_note(setup != FULL, fmax(atoms.get_forces()),
+    note = plots.quick_note(replace(setup, contact=None) != FULL, fmax(atoms.get_forces()),
                             state.get("converged", False), target=FULL.fmax)
     fig = plots.new_figure(figsize=(10.0, 10.5))
     gs = fig.add_gridspec(2, 2, height_ratios=[1.2, 1.0], width_ratios=[1.0, 1.25],
@@ -250,11 +253,12 @@ def draw(atoms, setup: Setup, out: Path, state: dict[str, Any]) -> list[Path]:
     cax = fig.add_axes((0.93, 0.58, 0.015, 0.3))
     plots.render_sheet(atoms, ax3, color_by="height", elev=22, azim=-72, tiles=2,
                        colorbar=cax, zoom=1.7)
-    ax3.set_title(f"Fig. Membrane_setup: {setup.nx} × {setup.ny} × 2 sheet, "
-                  r"$\sqrt{g_{xx}} = 0.7e^{-y/12} + 0.3e^{-y/36}$, edge "
-                  f"{setup.ratio:.3g}× the bulk" if setup.scale == 1 else
-                  f"Fig. Membrane_setup (quick: {setup.nx} × {setup.ny} × 2, decay lengths × "
-                  f"{setup.scale:.3g}), edge {setup.ratio:.3g}× the bulk"
+    ax3.set_title((f"Fig. Membrane_setup: {setup.nx} × {setup.ny} × 2 sheet, "
+                   r"$\sqrt{g_{xx}} = 0.7e^{-y/12} + 0.3e^{-y/36}$, edge "
+                   f"{setup.ratio:.3g}× the bulk" if setup.scale == 1 else
+                   f"Fig. Membrane_setup (quick: {setup.nx} × {setup.ny} × 2, decay lengths × "
+                   f"{setup.scale:.3g}), edge {setup.ratio:.3g}× the bulk")
+                  + (", with self-contact" if setup.contact else "")
                   + (f"\n{note}" if note else ""), fontsize=10)
     ax = fig.add_subplot(gs[1, 0])
     plots.material_plane(atoms, ax, color_by="height", horizontal="y")
@@ -293,10 +297,18 @@ def _convergence(state: dict[str, Any], path: Path) -> Path:
 
 
 def make(out: Path, quick: bool = False, setup: Setup | None = None,
-         progress: bool = False) -> dict[str, Any]:
-    """Relax (resuming a run found in ``out``), draw and export Fig. `Membrane_setup`."""
+         progress: bool = False, contact: bool | dict | None = None) -> dict[str, Any]:
+    """Relax (resuming a run found in ``out``), draw and export Fig. `Membrane_setup`.
+
+    ``contact`` (:mod:`aseleaf.contact`) relaxes with self-contact; the summary
+    reports the overlaps and self-intersections either way.
+    """
+    from ..contact import resolve
+
     out = Path(out)
     setup = setup or (QUICK if quick else FULL)
+    if contact not in (None, False):
+        setup = replace(setup, contact=resolve(contact))
     atoms, state = run(out, setup, progress=progress)
     files = draw(atoms, setup, out, state)
     files.append(mesh.export(atoms, out / f"{LABEL}.glb", color_by="energy"))
@@ -304,6 +316,7 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     steps = state["steps"]
     note = plots.quick_note(quick, fmax(atoms.get_forces()), state.get("converged", False),
                             target=FULL.fmax)
+    measures = mesh.contact_report(atoms)
     return {
         "figure": LABEL, "nx": setup.nx, "ny": setup.ny, "n_atoms": len(atoms),
         "period": setup.period, "sqrt_gxx_edge": 1.0, "sqrt_gxx_far": setup.sqrt_gxx_far,
@@ -314,8 +327,10 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
         "converged": bool(state.get("converged", False)), "wall_s": state["wall_s"],
         "wall_s_per_1000_steps": 1000 * state["wall_s"] / max(steps, 1),
         "resumed": bool(state.get("resumed", False)),
-        "waves": waves(atoms),
+        "waves": waves(atoms), **measures,
         "headline": f"E = {atoms.get_potential_energy():.6f} K a^3 after {steps} FIRE steps"
+                    + (" with self-contact" if setup.contact else "")
+                    + f", {measures['overlaps']} overlapping atoms"
                     + (f" ({note})" if note else ""),
         "files": [str(f) for f in files],
     }

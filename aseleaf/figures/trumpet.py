@@ -44,14 +44,16 @@ PANEL_STAGE = 1  # the stage whose end is the panel's picture and trumpet_<name>
 
 
 def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str, Any],
-              layers: int = 2, seed: int = SEED) -> tuple[Any, dict[str, Any]]:
+              layers: int = 2, seed: int = SEED,
+              contact: dict | None = None) -> tuple[Any, dict[str, Any]]:
     """Build, relax and measure one panel; writes trumpet_<name>.traj and trumpet_<name>_deep.traj.
 
     Each stage is checkpointed in ``out/.trumpet_<name>``, so a stopped figure
     resumes where it stopped when made again into the same folder.
 
     Returns the Atoms at the panel's state (the end of stage :data:`PANEL_STAGE`)
-    and a summary; the deep stage's numbers are under ``"deep"``.
+    and a summary; the deep stage's numbers are under ``"deep"``. ``contact``
+    relaxes with the self-contact term of :mod:`aseleaf.contact`.
     """
     from ase.io import read
     from ase.io.trajectory import Trajectory
@@ -60,7 +62,7 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
     from aseleaf.metric import Inverse
 
     atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=seed,
-                             start="taper")
+                             start="taper", contact=contact)
     stages = sizes["stages"][name]
     panel_traj = out / f"trumpet_{name}.traj"
     state = out / f".trumpet_{name}"  # stage checkpoints and trajectories: a rerun resumes
@@ -95,7 +97,7 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
                  "fmax": run.stages[-1]["fmax"], "converged": run.stages[-1]["converged"],
                  "steps": run.steps, "rim_planarity": rim_planarity(deep),
                  "gauss_bonnet": gauss_bonnet(deep).todict()},
-        "history": run.history,
+        "history": run.history, **mesh.contact_report(panel),
     }
     return panel, summary
 
@@ -135,8 +137,14 @@ def _draw_rim(fig: Figure, rim: Rim, summary: dict[str, Any]) -> None:
     ax3.legend(fontsize=8, loc="best")
 
 
-def make(out: Path, quick: bool = False) -> dict[str, Any]:
-    """Both panels of Fig. `trumpet` into ``out``: trajectories, pictures, meshes, summary.json."""
+def make(out: Path, quick: bool = False, contact: bool | dict | None = None) -> dict[str, Any]:
+    """Both panels of Fig. `trumpet` into ``out``: trajectories, pictures, meshes, summary.json.
+
+    ``contact`` relaxes both with the self-contact term (:mod:`aseleaf.contact`).
+    """
+    from ..contact import resolve
+
+    contact = resolve(contact)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     sizes = QUICK if quick else FULL
@@ -145,9 +153,9 @@ def make(out: Path, quick: bool = False) -> dict[str, Any]:
     titles = {"a": f"(a) √g_xx = 1/(1 + 2πy/{nx})",
               "b": "(b) √g_xx = 1/(1 + y/2)" if sizes["k_b"] == 0.5 else
               f"(b) √g_xx = 1/(1 + {sizes['k_b']:g} y)"}
-    summary: dict[str, Any] = {"quick": quick, "files": []}
+    summary: dict[str, Any] = {"quick": quick, "contact": contact, "files": []}
     for name in ("a", "b"):
-        atoms, s = run_panel(name, nx, sizes["ny"][name], ks[name], out, sizes)
+        atoms, s = run_panel(name, nx, sizes["ny"][name], ks[name], out, sizes, contact=contact)
         files = [Path(t) for t in s["trajectories"]]
         note = plots.quick_note(quick, s["fmax"], s["converged"],
                                 target=FULL["stages"][name][PANEL_STAGE][1])
@@ -160,8 +168,8 @@ def make(out: Path, quick: bool = False) -> dict[str, Any]:
         summary["files"] += [str(f) for f in files]
     summary["headline"] = "; ".join(
         f"({n}) bound {summary[n]['bound']:.3g}: {summary[n]['ripples']} ripples, "
-        f"E = {summary[n]['energy']:.6f} K a^3" + (f" ({summary[n]['quick_note']})"
-                                                   if summary[n]["quick_note"] else "")
+        f"E = {summary[n]['energy']:.6f} K a^3, {summary[n]['overlaps']} overlapping atoms"
+        + (f" ({summary[n]['quick_note']})" if summary[n]["quick_note"] else "")
         for n in ("a", "b"))
     path = out / "summary.json"
     summary["files"].append(str(path))

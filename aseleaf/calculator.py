@@ -102,6 +102,7 @@ class LeafCalculator(Calculator):
                 self.__dict__.pop(name, None)
         if changed and {"sheet", "metric", "K", "contact"} & set(changed):
             self.__dict__.pop("contact_term", None)
+            self.reset()  # the energy changed with them
         return changed
 
     def todict(self) -> dict[str, Any]:

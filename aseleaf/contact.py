@@ -191,6 +191,8 @@ class Contact:
         Σ (∂E_c/∂u) ⊗ u into virial_6 (each skipped when empty)."""
         i_p, j_p, n_p = self.pairs(pos_i3, cellx_3)
         r = self.params.radius
+        if energies_i.size == 0 and virial_6.size == 0:
+            return _pair_forces(pos_i3, cellx_3, i_p, j_p, n_p, r * r, self.scale, forces_i3)
         return _pair_terms(pos_i3, cellx_3, i_p, j_p, n_p, r * r, self.scale, forces_i3,
                            energies_i, virial_6)
 
@@ -283,22 +285,45 @@ def overlaps(atoms: Atoms, distance: float = 0.5, material_distance: float = 4.0
 # ---------------------------------------------------------------------------
 # Numba kernels
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(fastmath=True, cache=True)
 def _moved(pos, ref, limit2):  # pragma: no cover - numba
     """Whether any atom has moved more than √limit2 from ref (or the sizes differ)."""
     if pos.shape != ref.shape:
         return True
-    for i in range(len(pos)):
-        d0, d1, d2 = pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2]
-        if d0 * d0 + d1 * d1 + d2 * d2 > limit2:
-            return True
-    return False
+    p, r = pos.reshape(-1), ref.reshape(-1)
+    count = 0
+    for i in range(len(pos)):  # a count, not an early exit: LLVM vectorises it
+        d0, d1, d2 = p[3 * i] - r[3 * i], p[3 * i + 1] - r[3 * i + 1], p[3 * i + 2] - r[3 * i + 2]
+        count += d0 * d0 + d1 * d1 + d2 * d2 > limit2
+    return count > 0
+
+
+@njit(fastmath=True, cache=True)
+def _pair_forces(pos, cellx, i_p, j_p, n_p, rc2, scale, forces):  # pragma: no cover - numba
+    """Σ scale (r² − r_c²)² over the pairs with r < r_c, its forces added: the fast path."""
+    e = 0.0
+    for p in range(len(i_p)):
+        i, j, n = i_p[p], j_p[p], n_p[p]
+        ux = pos[j, 0] + n * cellx[0] - pos[i, 0]
+        uy = pos[j, 1] + n * cellx[1] - pos[i, 1]
+        uz = pos[j, 2] + n * cellx[2] - pos[i, 2]
+        d = min(ux * ux + uy * uy + uz * uz - rc2, 0.0)  # no branch: pairs past r_c add 0
+        e += d * d
+        g = 4.0 * scale * d  # ∂E/∂u = g u
+        forces[i, 0] += g * ux
+        forces[i, 1] += g * uy
+        forces[i, 2] += g * uz
+        forces[j, 0] -= g * ux
+        forces[j, 1] -= g * uy
+        forces[j, 2] -= g * uz
+    return scale * e
 
 
 @njit(cache=True)
 def _pair_terms(pos, cellx, i_p, j_p, n_p, rc2, scale, forces, energies,
                 vir):  # pragma: no cover - numba
-    """Σ scale (r² − r_c²)² over the pairs with r < r_c; forces, energies, virial added."""
+    """:func:`_pair_forces`, and half of each pair's term into energies, Σ (∂E/∂u) ⊗ u into
+    vir (each unless empty)."""
     e = 0.0
     for p in range(len(i_p)):
         i, j, n = i_p[p], j_p[p], n_p[p]
@@ -310,7 +335,7 @@ def _pair_terms(pos, cellx, i_p, j_p, n_p, rc2, scale, forces, energies,
             continue
         t = scale * d * d
         e += t
-        g = 4.0 * scale * d  # ∂E/∂u = g u
+        g = 4.0 * scale * d
         forces[i, 0] += g * ux
         forces[i, 1] += g * uy
         forces[i, 2] += g * uz
@@ -449,15 +474,22 @@ def _fold(P, cellx, lam, frame, order, start, periodic):  # pragma: no cover - n
     return q, fold_i, fold_b, box
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _gap(lo_a, hi_a, lo_b, hi_b):  # pragma: no cover - numba
+    """The gap between intervals [lo_a, hi_a] and [lo_b, hi_b] (0 if they overlap)."""
+    g = lo_b - hi_a
+    h = lo_a - hi_b
+    g = g if g > h else h
+    return g if g > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
 def _gap2(box, A, B, shift):  # pragma: no cover - numba
     """The squared distance between the boxes of blocks A and B (B moved by shift along x)."""
-    out = 0.0
-    for a in range(3):
-        s = shift if a == 0 else 0.0
-        gap = max(box[B, a] + s - box[A, 3 + a], box[A, a] - box[B, 3 + a] - s, 0.0)
-        out += gap * gap
-    return out
+    gx = _gap(box[A, 0], box[A, 3], box[B, 0] + shift, box[B, 3] + shift)
+    gy = _gap(box[A, 1], box[A, 4], box[B, 1], box[B, 4])
+    gz = _gap(box[A, 2], box[A, 5], box[B, 2], box[B, 5])
+    return gx * gx + gy * gy + gz * gz
 
 
 @njit(cache=True)
@@ -500,36 +532,41 @@ def _search(q, shift_i, fold_i, fold_b, X, g, L, mode, cut2, m2, lam, order, sta
             cell, dims, reach, border, bstart, table_key, table_cell):  # pragma: no cover - numba
     """The far pairs within √cut2 of each other: (i_p, j_p, n_p) (see :func:`far_pairs`).
 
-    Block pairs (A, B at image k across the period) from neighbouring cells of
-    the block grid, then their atoms (:func:`_atom_pairs`).
+    Cell by cell of the block grid, its blocks against those of each
+    neighbouring cell (B at image k across the period); the pairs of blocks
+    that pass :func:`_gap2` and :func:`_rest_bound2` by atoms (:func:`_atom_pairs`).
     """
     periodic = mode == CELL
     reach = max(reach, 1) if periodic else 1  # x cells to look across: ⌈(cut + 2 h)/width⌉
+    box_t, rest_t, fold_t = box[border], rest[border], fold_b[border]  # blocks in cell order
     out = (np.empty(1024, dtype=np.int64), np.empty(1024, dtype=np.int64),
            np.empty(1024, dtype=np.int64))
     m = 0
-    for A in range(len(start) - 1):
+    for c in range(len(bstart) - 1):
+        c0 = cell[border[bstart[c]]]
         for dx in range(-reach, reach + 1):
-            cx, k = cell[A, 0] + dx, 0
+            cx, k = c0[0] + dx, 0
             if periodic:
                 k = cx // dims[0]
                 cx -= k * dims[0]
             elif cx < 0 or cx >= dims[0]:
                 continue
-            for cy in range(max(cell[A, 1] - 1, 0), min(cell[A, 1] + 2, dims[1])):
-                for cz in range(max(cell[A, 2] - 1, 0), min(cell[A, 2] + 2, dims[2])):
+            for cy in range(max(c0[1] - 1, 0), min(c0[1] + 2, dims[1])):
+                for cz in range(max(c0[2] - 1, 0), min(c0[2] + 2, dims[2])):
                     h = _slot(table_key, (cx * dims[1] + cy) * dims[2] + cz)
                     if table_key[h] == -1:
                         continue
-                    c = table_cell[h]
-                    for t in range(bstart[c], bstart[c + 1]):
-                        B = border[t]
-                        if _gap2(box, A, B, k * lam) >= cut2:
-                            continue
-                        if _rest_bound2(rest, A, B, mode, k + fold_b[A] - fold_b[B], L) <= m2:
-                            continue
-                        out, m = _atom_pairs(A, B, k, q, shift_i, fold_i, X, g, L, mode, cut2,
-                                             m2, lam, order, start, out, m)
+                    c2 = table_cell[h]
+                    for ta in range(bstart[c], bstart[c + 1]):
+                        for tb in range(bstart[c2], bstart[c2 + 1]):
+                            if _gap2(box_t, ta, tb, k * lam) >= cut2:
+                                continue
+                            if _rest_bound2(rest_t, ta, tb, mode, k + fold_t[ta] - fold_t[tb],
+                                            L) <= m2:
+                                continue
+                            out, m = _atom_pairs(border[ta], border[tb], k, q, shift_i, fold_i,
+                                                 X, g, L, mode, cut2, m2, lam, order, start,
+                                                 out, m)
     return out[0][:m].copy(), out[1][:m].copy(), out[2][:m].copy()
 
 

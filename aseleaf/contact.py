@@ -158,10 +158,12 @@ class Contact:
         self.n_p = np.empty(0, dtype=np.int64)
 
     def blocks(self, cutoff: float, exclusion: float) -> tuple[np.ndarray, ...]:
-        """Lattice blocks for a search to ``cutoff`` past ``exclusion``: (order, start, rest).
+        """Lattice blocks for a search to ``cutoff`` past ``exclusion``: (order, start, rest,
+        X_t, g_t).
 
         A block is a run of columns of one row, all layers; block b holds atoms
-        order[start[b]:start[b + 1]], and rest[b] = (x, y, z ranges of their
+        order[start[b]:start[b + 1]] (slots t, in which X_t and g_t hold their
+        material positions and metrics), and rest[b] = (x, y, z ranges of their
         material positions, max g_xx, |g_xy|, g_yy). Its run is as long as keeps
         its rest diameter below (exclusion − cutoff)/2: two such blocks within
         cutoff of each other in a sheet near rest are then nearer than the
@@ -211,7 +213,7 @@ def far_pairs(model: Contact, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: f
     cellx_3 = np.asarray(cellx_3, dtype=np.float64)
     lam = float(np.sqrt(cellx_3 @ cellx_3))
     mode = CELL if lam > 0 else model.mode
-    order, start, rest = model.blocks(cutoff, exclusion)
+    order, start, rest, X_t, g_t = model.blocks(cutoff, exclusion)
     if mode == CELL:
         P = np.empty_like(pos_i3)  # one continuous sheet: image n in space is image n in material
         _kernels.unwrap(pos_i3, cellx_3, s.nx, s.ny, s.layers, P)
@@ -219,21 +221,21 @@ def far_pairs(model: Contact, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: f
         frame = _frame(cellx_3 / lam)
     else:
         P, w_i, frame = np.ascontiguousarray(pos_i3, dtype=np.float64), None, np.eye(3)
-    q, fold_i, fold_b, box = _fold(P, cellx_3, lam, frame, order, start, mode == CELL)
-    shift_i = fold_i if w_i is None else fold_i + w_i
+    q_t, fold_t, fold_b, box = _fold(P, cellx_3, lam, frame, order, start, mode == CELL)
+    shift_t = fold_t if w_i is None else fold_t + w_i[order]
     half = 0.5 * (box[:, 3:] - box[:, :3])
     reach = cutoff + 2.0 * float(half.max(initial=0.0))
     cell_b3, dims, width = _cells(0.5 * (box[:, 3:] + box[:, :3]), lam, reach, mode == CELL)
     border, bstart, table_key, table_cell = _hash_cells(_keys(cell_b3, dims))
-    return _search(q, shift_i, fold_i, fold_b, model.material_i3, model.g_i3,
-                   s.material_length, mode, cutoff * cutoff, exclusion * exclusion, lam,
-                   order, start, box, rest, cell_b3, dims, int(np.ceil(reach / width)),
-                   border, bstart, table_key, table_cell)
+    return _search(q_t, shift_t, fold_t, fold_b, X_t, g_t, s.material_length, mode,
+                   cutoff * cutoff, exclusion * exclusion, lam, order, start, box, rest,
+                   cell_b3, dims, int(np.ceil(reach / width)), border, bstart, table_key,
+                   table_cell)
 
 
 def _lattice_blocks(spec: SheetSpec, X_i3: np.ndarray, g_i3: np.ndarray,
-                    diameter: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(order, start, rest) of :meth:`Contact.blocks`: column runs of rest diameter ≲ diameter."""
+                    diameter: float) -> tuple[np.ndarray, ...]:
+    """:meth:`Contact.blocks`: runs of columns of rest diameter ≲ ``diameter``."""
     nl, ny, nx = spec.layers, spec.ny, spec.nx
     sx_r = np.sqrt(g_i3[:, 0].reshape(nl, ny, nx).max(axis=(0, 2))) * spec.a  # x spacing at rest
     y_kr = X_i3[:, 1].reshape(nl, ny, nx)[:, :, 0]
@@ -250,7 +252,8 @@ def _lattice_blocks(spec: SheetSpec, X_i3: np.ndarray, g_i3: np.ndarray,
     hi = [np.maximum.reduceat(c, start[:-1]) for c in cols]
     gmax = [np.maximum.reduceat(np.abs(g_i3[order, a]), start[:-1]) for a in range(3)]
     rest = np.column_stack([lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], *gmax])
-    return order.astype(np.int64), start.astype(np.int64), np.ascontiguousarray(rest)
+    return (order.astype(np.int64), start.astype(np.int64), np.ascontiguousarray(rest),
+            np.ascontiguousarray(X_i3[order]), np.ascontiguousarray(g_i3[order]))
 
 
 def _frame(e1: np.ndarray) -> np.ndarray:
@@ -440,15 +443,16 @@ def _hash_cells(keys):  # pragma: no cover - numba
 
 @njit(cache=True)
 def _fold(P, cellx, lam, frame, order, start, periodic):  # pragma: no cover - numba
-    """Blocks folded into one period: (q, fold_i, fold_b, box).
+    """Blocks folded into one period: (q_t, fold_t, fold_b, box), atoms in slots t.
 
     Block b's atoms move together by fold_b periods, so that its mean lies in
-    [0, λ) along cell[0]; q are their coordinates in ``frame`` (x along
-    cell[0]) and box[b] = (lo, hi) their bounding box.
+    [0, λ) along cell[0]; q_t are their coordinates in ``frame`` (x along
+    cell[0]), slot by slot (atom order[t] in slot t), and box[b] = (lo, hi)
+    their bounding box.
     """
     n, nb = len(P), len(start) - 1
     q = np.empty_like(P)
-    fold_i = np.zeros(n, dtype=np.int64)
+    fold_t = np.zeros(n, dtype=np.int64)
     fold_b = np.zeros(nb, dtype=np.int64)
     box = np.empty((nb, 6))
     for b in range(nb):
@@ -463,15 +467,15 @@ def _fold(P, cellx, lam, frame, order, start, periodic):  # pragma: no cover - n
         box[b, :3], box[b, 3:] = np.inf, -np.inf
         for t in range(start[b], start[b + 1]):
             i = order[t]
-            fold_i[i] = f
+            fold_t[t] = f
             for a in range(3):
                 v = 0.0
                 for c in range(3):
                     v += (P[i, c] - f * cellx[c]) * frame[c, a]
-                q[i, a] = v
+                q[t, a] = v
                 box[b, a] = min(box[b, a], v)
                 box[b, 3 + a] = max(box[b, 3 + a], v)
-    return q, fold_i, fold_b, box
+    return q, fold_t, fold_b, box
 
 
 @njit(cache=True, inline="always")
@@ -514,7 +518,7 @@ def _rest_bound2(rest, A, B, mode, n, L):  # pragma: no cover - numba
 
 @njit(cache=True)
 def _far(X, g, L, mode, i, j, n, m2):  # pragma: no cover - numba
-    """Whether atoms i and j (image n of j) are farther than √m2 apart at rest."""
+    """Whether atoms i and j (image n of j; rows of X and g) are farther than √m2 apart at rest."""
     dx = X[j, 0] - X[i, 0]
     if mode == CELL:
         dx += n * L
@@ -528,7 +532,7 @@ def _far(X, g, L, mode, i, j, n, m2):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _search(q, shift_i, fold_i, fold_b, X, g, L, mode, cut2, m2, lam, order, start, box, rest,
+def _search(q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start, box, rest,
             cell, dims, reach, border, bstart, table_key, table_cell):  # pragma: no cover - numba
     """The far pairs within √cut2 of each other: (i_p, j_p, n_p) (see :func:`far_pairs`).
 
@@ -538,7 +542,7 @@ def _search(q, shift_i, fold_i, fold_b, X, g, L, mode, cut2, m2, lam, order, sta
     """
     periodic = mode == CELL
     reach = max(reach, 1) if periodic else 1  # x cells to look across: ⌈(cut + 2 h)/width⌉
-    box_t, rest_t, fold_t = box[border], rest[border], fold_b[border]  # blocks in cell order
+    box_c, rest_c, fold_c = box[border], rest[border], fold_b[border]  # blocks in cell order
     out = (np.empty(1024, dtype=np.int64), np.empty(1024, dtype=np.int64),
            np.empty(1024, dtype=np.int64))
     m = 0
@@ -559,40 +563,69 @@ def _search(q, shift_i, fold_i, fold_b, X, g, L, mode, cut2, m2, lam, order, sta
                     c2 = table_cell[h]
                     for ta in range(bstart[c], bstart[c + 1]):
                         for tb in range(bstart[c2], bstart[c2 + 1]):
-                            if _gap2(box_t, ta, tb, k * lam) >= cut2:
+                            if _gap2(box_c, ta, tb, k * lam) >= cut2:
                                 continue
-                            if _rest_bound2(rest_t, ta, tb, mode, k + fold_t[ta] - fold_t[tb],
+                            if _rest_bound2(rest_c, ta, tb, mode, k + fold_c[ta] - fold_c[tb],
                                             L) <= m2:
                                 continue
-                            out, m = _atom_pairs(border[ta], border[tb], k, q, shift_i, fold_i,
-                                                 X, g, L, mode, cut2, m2, lam, order, start,
-                                                 out, m)
+                            out, m = _atom_pairs(border[ta], border[tb], k, q, shift_t, fold_t,
+                                                 fold_b, X, g, L, mode, cut2, m2, lam, order,
+                                                 start, box, rest, out, m)
     return out[0][:m].copy(), out[1][:m].copy(), out[2][:m].copy()
 
 
 @njit(cache=True)
-def _atom_pairs(A, B, k, q, shift_i, fold_i, X, g, L, mode, cut2, m2, lam, order, start, out,
-                m):  # pragma: no cover - numba
-    """The far pairs (i in A, j in B at image k) within √cut2, appended to out at m."""
+def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start,
+                box, rest, out, m):  # pragma: no cover - numba
+    """The far pairs (i in A, j in B at image k) within √cut2, appended to out at m.
+
+    By slots (q, shift_t, fold_t, X, g are in slot order, contiguous per
+    block). An atom of A farther than √cut2 from B's box, or nearer than √m2
+    at rest to all of B (:func:`_atom_rest_bound2`), is passed over whole.
+    """
     i_p, j_p, n_p = out
+    shift = k * lam
     for s in range(start[A], start[A + 1]):
+        gx = _gap(q[s, 0], q[s, 0], box[B, 0] + shift, box[B, 3] + shift)
+        gy = _gap(q[s, 1], q[s, 1], box[B, 1], box[B, 4])
+        gz = _gap(q[s, 2], q[s, 2], box[B, 2], box[B, 5])
+        if gx * gx + gy * gy + gz * gz >= cut2:
+            continue
+        if _atom_rest_bound2(X, g, s, rest, B, mode, k + fold_t[s] - fold_b[B], L) <= m2:
+            continue
         i = order[s]
         for t in range(start[B], start[B + 1]):
             j = order[t]
-            n = k + shift_i[i] - shift_i[j]
+            n = k + shift_t[s] - shift_t[t]
             if j < i or (j == i and n <= 0):
                 continue
-            ux = q[j, 0] + k * lam - q[i, 0]
-            uy, uz = q[j, 1] - q[i, 1], q[j, 2] - q[i, 2]
+            ux = q[t, 0] + shift - q[s, 0]
+            uy, uz = q[t, 1] - q[s, 1], q[t, 2] - q[s, 2]
             if ux * ux + uy * uy + uz * uz >= cut2:
                 continue
-            if not _far(X, g, L, mode, i, j, k + fold_i[i] - fold_i[j], m2):
+            if not _far(X, g, L, mode, s, t, k + fold_t[s] - fold_t[t], m2):
                 continue
             if m == len(i_p):
                 i_p, j_p, n_p = _grow(i_p), _grow(j_p), _grow(n_p)
             i_p[m], j_p[m], n_p[m] = i, j, n
             m += 1
     return (i_p, j_p, n_p), m
+
+
+@njit(cache=True)
+def _atom_rest_bound2(X, g, i, rest, B, mode, n, L):  # pragma: no cover - numba
+    """:func:`_rest_bound2` between the atom in row i of X, g and block B."""
+    dy = max(abs(rest[B, 3] - X[i, 1]), abs(rest[B, 2] - X[i, 1]))
+    dz = max(abs(rest[B, 5] - X[i, 2]), abs(rest[B, 4] - X[i, 2]))
+    gxx, gxy = max(g[i, 0], rest[B, 6]), max(abs(g[i, 1]), rest[B, 7])
+    gyy = max(g[i, 2], rest[B, 8])
+    best = np.inf
+    for m in range(-1, 2):
+        if (mode == CLOSED) or m == 0:
+            shift = (n if mode == CELL else m) * L
+            dx = max(abs(rest[B, 1] + shift - X[i, 0]), abs(rest[B, 0] + shift - X[i, 0]))
+            best = min(best, gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz)
+    return best
 
 
 @njit(cache=True)

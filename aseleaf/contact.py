@@ -35,16 +35,19 @@ material distance, is what matters: on the far side of Fig. `Membrane_setup`
   bonds (a), second neighbours (√3 a, 2a) and the pairs across the layers
   (up to 2.2 a), and large enough that a bend brings no pair within r_c
   unless the sheet folds back on itself: an arc of rest length 4a has a
-  chord ≥ a down to a bending radius of 0.7 a, below the sheet's thickness.
+  chord ≥ a down to a bending radius of 0.81 a, the sheet's thickness.
 * ``skin`` 0.5 a of the Verlet list (below).
 
 **Neighbour search.** A Verlet list of the far pairs closer than r_c + skin,
-found by a cell list (cells ≥ r_c + skin, kept in a hash table, so O(N) for
-any shape) and rebuilt only when an atom has moved more than skin/2 since the
-last build, or the cell has changed. The material test is made once, when
-the list is built; a call between rebuilds costs a pass over the positions
-and one over the (few) pairs. Periodic strips are searched in the frame of
-cell[0] with the positions folded into one period, so any period works.
+rebuilt only when an atom has moved more than skin/2 since the last build,
+or the cell has changed; the material test is made once, when the list is
+built, so a call in between costs a pass over the positions and one over the
+list. The build is O(N): blocks of the lattice (:meth:`Contact.blocks`) go
+into a cell list kept in a hash table (any shape, however spread out); pairs
+of neighbouring blocks whose boxes are apart, or all of whose atom pairs are
+near at rest, are skipped whole, so atoms are looked at only where the sheet
+comes back on itself. Periodic strips are searched in the frame of cell[0],
+each block folded into one period whole, so any period works.
 """
 
 from __future__ import annotations

@@ -67,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="small sizes, under a minute")
     p.add_argument("--contact", action="store_true",
                    help="with the self-contact term at its defaults (aseleaf.contact)")
+    p.add_argument("--start", help="the figure's start (Membrane_setup: waves or ramp)")
     p.add_argument("--list", action="store_true", help="list the figures")
     p.set_defaults(func=cmd_paper)
 
@@ -295,7 +296,7 @@ def cmd_paper(args) -> int:
     if not args.out:
         raise InputError("aseleaf paper NAME needs --out DIR")
     summary = paper.make(args.name, args.out, quick=args.quick,
-                         contact=True if args.contact else None)
+                         contact=True if args.contact else None, start=args.start)
     from .io import write_json_atomic
 
     # not NAME.json: a resumable figure keeps its run state there (Membrane_setup.json)
@@ -325,9 +326,8 @@ def cmd_plot(args) -> int:
 
 def cmd_info(args) -> int:
     from .calculator import fmax
-    from .contact import overlaps
     from .io import read_frames
-    from .mesh import self_intersections
+    from .mesh import contact_report
     from .sheet import load
 
     atoms = load(args.traj)
@@ -345,10 +345,10 @@ def cmd_info(args) -> int:
         "period": float(atoms.cell[0, 0]) if atoms.pbc[0] else None,
         "energy": float(atoms.get_potential_energy()),
         "fmax": fmax(forces),
-        "contact": calc.parameters.get("contact"),
-        "overlaps": overlaps(atoms),  # atoms within 0.5 a of sheet 4 a away at rest
-        "self_intersections": self_intersections(atoms),  # crossing mid-surface triangles
     }
+    # contact, overlaps (atoms within 0.5 a of sheet 4 a away at rest), self_intersections
+    # (crossing pairs of mid-surface triangles) and self_intersections_far (> 4 a apart at rest)
+    info.update({k: v for k, v in contact_report(atoms).items() if not k.startswith("energy")})
     if args.json:
         print(json.dumps(info, indent=2))
     else:

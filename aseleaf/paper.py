@@ -33,27 +33,34 @@ def names() -> list[str]:
     return list(FIGURES)
 
 
-def make(name: str, out: str | Path, quick: bool = False,
-         contact: bool | dict | None = None) -> dict[str, Any]:
+def make(name: str, out: str | Path, quick: bool = False, contact: bool | dict | None = None,
+         start: str | None = None) -> dict[str, Any]:
     """Make figure ``name`` into folder ``out``; returns its summary.
 
-    ``contact`` (the self-contact option of :mod:`aseleaf.contact`) goes to
-    figures whose ``make`` takes it (Fig. `Membrane_setup`, Fig. `trumpet`).
+    ``contact`` (the self-contact option of :mod:`aseleaf.contact`) and
+    ``start`` go to figures whose ``make`` takes them (contact: Fig.
+    `Membrane_setup` and Fig. `trumpet`; start: Fig. `Membrane_setup`, "waves" or "ramp").
     """
-    import inspect
-
     if name not in FIGURES:
         raise InputError(f"unknown figure {name!r}; the paper's figures are {', '.join(FIGURES)}")
     module = importlib.import_module(f"aseleaf.figures.{FIGURES[name][0]}")
-    takes = "contact" in inspect.signature(module.make).parameters
-    if contact not in (None, False) and not takes:
-        with_it = [n for n, (m, _) in FIGURES.items() if "contact" in inspect.signature(
-            importlib.import_module(f"aseleaf.figures.{m}").make).parameters]
-        raise InputError(f"figure {name!r} takes no contact option; figures with self-contact: "
-                         f"{', '.join(with_it)}")
+    options = {k: v for k, v in (("contact", contact), ("start", start)) if v not in (None, False)}
+    for key in options:
+        if key not in _takes(FIGURES[name][0]):
+            with_it = [n for n, (m, _) in FIGURES.items() if key in _takes(m)]
+            raise InputError(f"figure {name!r} takes no {key} option; figures with one: "
+                             f"{', '.join(with_it)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    return module.make(out, quick=quick, **({"contact": contact} if takes and contact else {}))
+    return module.make(out, quick=quick, **options)
+
+
+def _takes(module_name: str) -> set[str]:
+    """The keyword arguments of a figure module's ``make``."""
+    import inspect
+
+    module = importlib.import_module(f"aseleaf.figures.{module_name}")
+    return set(inspect.signature(module.make).parameters)
 
 
 def script(name: str, argv: list[str] | None = None) -> int:

@@ -360,6 +360,11 @@ def test_mesh_self_intersections_flat_and_folded():
     at.positions[back, 2] = z[back] + 1.5 * np.sin(2 * np.pi * (x[back] - 20.0) / 20.0)
     pairs = mesh.self_intersections(at, return_pairs=True)
     assert len(pairs) > 0 and mesh.self_intersections(at) == len(pairs)
+    nx, ny, _, unrolled, cyl = mesh.grid_shape(at)
+    d = mesh.rest_distances(at, mesh.faces(nx, ny, unrolled, cyl), pairs)
+    assert d.max() > 15.0  # x = 10 a against x = 30 a, folded onto it
+    far = mesh.self_intersections(at, material_distance=4.0)
+    assert far == (d > 4.0).sum() and 0 < far <= len(pairs)
 
 
 def test_mesh_self_intersections_across_the_period():
@@ -375,12 +380,17 @@ def test_mesh_self_intersections_across_the_period():
     assert mesh.self_intersections(at) > 0
 
 
-def test_paper_contact_option():
+def test_paper_contact_and_start_options(tmp_path, capsys):
     from aseleaf import paper
 
-    with pytest.raises(InputError, match="takes no contact option; figures with "
-                                         "self-contact: Membrane_setup, trumpet"):
-        paper.make("edge", "/nonexistent", contact=True)
+    with pytest.raises(InputError, match="figure 'edge' takes no contact option; figures with "
+                                         "one: Membrane_setup, trumpet"):
+        paper.make("edge", tmp_path, contact=True)
+    with pytest.raises(InputError, match="takes no start option; figures with one: "
+                                         "Membrane_setup"):
+        paper.make("trumpet", tmp_path, start="ramp")
+    assert main(["paper", "Membrane_setup", "--out", str(tmp_path), "--start", "spiral"]) == 2
+    assert "start must be one of 'waves', 'ramp'" in capsys.readouterr().err
 
 
 def test_membrane_setup_with_contact(tmp_path, tiny_membrane_setup):
@@ -391,6 +401,6 @@ def test_membrane_setup_with_contact(tmp_path, tiny_membrane_setup):
     assert summary["contact"] == contact.resolve(True)
     assert summary["energy"] == pytest.approx(summary["energy_energy2"]
                                               + summary["energy_contact"])
-    assert {"overlaps", "self_intersections"} <= set(summary)
+    assert {"overlaps", "self_intersections", "self_intersections_far"} <= set(summary)
     assert aseleaf.load(tmp_path / "Membrane_setup.traj").calc.parameters["contact"] == \
         contact.resolve(True)

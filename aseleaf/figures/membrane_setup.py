@@ -297,11 +297,16 @@ def _convergence(state: dict[str, Any], path: Path) -> Path:
 
 
 def make(out: Path, quick: bool = False, setup: Setup | None = None,
-         progress: bool = False, contact: bool | dict | None = None) -> dict[str, Any]:
+         progress: bool = False, contact: bool | dict | None = None,
+         start: str | None = None) -> dict[str, Any]:
     """Relax (resuming a run found in ``out``), draw and export Fig. `Membrane_setup`.
 
-    ``contact`` (:mod:`aseleaf.contact`) relaxes with self-contact; the summary
-    reports the overlaps and self-intersections either way.
+    ``contact`` (:mod:`aseleaf.contact`) relaxes with self-contact, ``start``
+    ("waves" or "ramp") replaces the setup's; the summary reports the overlaps
+    and self-intersections either way. The waves start passes through itself
+    (its lobes overlap: 4,554 atoms at full size), which contact cannot undo
+    where the mid-surfaces already cross; the ramp grows the lobes from flat,
+    so with contact they never pass through each other.
     """
     from ..contact import resolve
 
@@ -309,6 +314,8 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     setup = setup or (QUICK if quick else FULL)
     if contact not in (None, False):
         setup = replace(setup, contact=resolve(contact))
+    if start is not None:
+        setup = replace(setup, start=start)
     atoms, state = run(out, setup, progress=progress)
     files = draw(atoms, setup, out, state)
     files.append(mesh.export(atoms, out / f"{LABEL}.glb", color_by="energy"))

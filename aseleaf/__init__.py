@@ -9,7 +9,7 @@ import os as _os
 # passive waiting, 4,800-atom strip). Set before Numba loads OpenMP.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from . import analytic, continuum, elastica, flower, mesh, metric, plots, starts
+from . import analytic, contact, continuum, elastica, flower, mesh, metric, plots, starts
 from .calculator import LeafCalculator
 from .errors import InputError, RelaxDiverged
 from .lattice import SheetSpec
@@ -19,7 +19,7 @@ from .sheet import cylinder, load, strip
 __version__ = "0.1.0"
 
 __all__ = [
-    "analytic", "continuum", "elastica", "flower", "mesh", "metric", "plots", "starts",
+    "analytic", "contact", "continuum", "elastica", "flower", "mesh", "metric", "plots", "starts",
     "LeafCalculator", "InputError", "RelaxDiverged", "SheetSpec", "strip", "cylinder", "relax",
     "RelaxResult", "load",
 ]

@@ -540,53 +540,67 @@ def _search(q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, sta
     """The far pairs within √cut2 of each other: (i_p, j_p, n_p) (see :func:`far_pairs`).
 
     Cell by cell of the block grid, its blocks against those of each
-    neighbouring cell (B at image k across the period); the pairs of blocks
-    that pass :func:`_gap2` and :func:`_rest_bound2` by atoms (:func:`_atom_pairs`).
+    neighbouring cell forward of it (offset after (0, 0, 0) in order, or the
+    cell itself; B at image k across the period), so each pair of blocks is
+    met once; those that pass :func:`_gap2` and :func:`_rest_bound2` go by
+    atoms both ways round (:func:`_atom_pairs`).
     """
     periodic = mode == CELL
     reach = max(reach, 1) if periodic else 1  # x cells to look across: ⌈(cut + 2 h)/width⌉
     box_c, rest_c, fold_c = box[border], rest[border], fold_b[border]  # blocks in cell order
-    out = (np.empty(1024, dtype=np.int64), np.empty(1024, dtype=np.int64),
-           np.empty(1024, dtype=np.int64))
+    out = np.empty((1024, 3), dtype=np.int64)
     m = 0
     for c in range(len(bstart) - 1):
         c0 = cell[border[bstart[c]]]
-        for dx in range(-reach, reach + 1):
+        for dx in range(0, reach + 1):
             cx, k = c0[0] + dx, 0
             if periodic:
                 k = cx // dims[0]
                 cx -= k * dims[0]
-            elif cx < 0 or cx >= dims[0]:
+            elif cx >= dims[0]:
                 continue
-            for cy in range(max(c0[1] - 1, 0), min(c0[1] + 2, dims[1])):
-                for cz in range(max(c0[2] - 1, 0), min(c0[2] + 2, dims[2])):
+            for dy in range(-1 if dx > 0 else 0, 2):
+                cy = c0[1] + dy
+                if cy < 0 or cy >= dims[1]:
+                    continue
+                for dz in range(-1 if dx > 0 or dy > 0 else 0, 2):
+                    cz = c0[2] + dz
+                    if cz < 0 or cz >= dims[2]:
+                        continue
+                    same = dx == 0 and dy == 0 and dz == 0
                     h = _slot(table_key, (cx * dims[1] + cy) * dims[2] + cz)
                     if table_key[h] == -1:
                         continue
                     c2 = table_cell[h]
                     for ta in range(bstart[c], bstart[c + 1]):
-                        for tb in range(bstart[c2], bstart[c2 + 1]):
+                        for tb in range(ta if same else bstart[c2], bstart[c2 + 1]):
                             if _gap2(box_c, ta, tb, k * lam) >= cut2:
                                 continue
                             if _rest_bound2(rest_c, ta, tb, mode, k + fold_c[ta] - fold_c[tb],
                                             L) <= m2:
                                 continue
-                            out, m = _atom_pairs(border[ta], border[tb], k, q, shift_t, fold_t,
-                                                 fold_b, X, g, L, mode, cut2, m2, lam, order,
-                                                 start, box, rest, out, m)
-    return out[0][:m].copy(), out[1][:m].copy(), out[2][:m].copy()
+                            A, B = border[ta], border[tb]
+                            out, m = _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L,
+                                                 mode, cut2, m2, lam, order, start, box, rest,
+                                                 out, m)
+                            if A != B or k != 0:
+                                out, m = _atom_pairs(B, A, -k, q, shift_t, fold_t, fold_b, X, g,
+                                                     L, mode, cut2, m2, lam, order, start, box,
+                                                     rest, out, m)
+    return out[:m, 0].copy(), out[:m, 1].copy(), out[:m, 2].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start,
                 box, rest, out, m):  # pragma: no cover - numba
-    """The far pairs (i in A, j in B at image k) within √cut2, appended to out at m.
+    """The far pairs (i in A, j in B at image k) within √cut2, appended to out at row m.
 
     By slots (q, shift_t, fold_t, X, g are in slot order, contiguous per
     block). An atom of A farther than √cut2 from B's box, or nearer than √m2
     at rest to all of B (:func:`_atom_rest_bound2`), is passed over whole.
+    Pairs are kept with j > i (or j = i and n > 0): the call for (B, A, −k)
+    finds the others.
     """
-    i_p, j_p, n_p = out
     shift = k * lam
     for s in range(start[A], start[A + 1]):
         gx = _gap(q[s, 0], q[s, 0], box[B, 0] + shift, box[B, 3] + shift)
@@ -608,11 +622,11 @@ def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, la
                 continue
             if not _far(X, g, L, mode, s, t, k + fold_t[s] - fold_t[t], m2):
                 continue
-            if m == len(i_p):
-                i_p, j_p, n_p = _grow(i_p), _grow(j_p), _grow(n_p)
-            i_p[m], j_p[m], n_p[m] = i, j, n
+            if m == len(out):
+                out = _grow(out)
+            out[m, 0], out[m, 1], out[m, 2] = i, j, n
             m += 1
-    return (i_p, j_p, n_p), m
+    return out, m
 
 
 @njit(cache=True)
@@ -633,6 +647,7 @@ def _atom_rest_bound2(X, g, i, rest, B, mode, n, L):  # pragma: no cover - numba
 
 @njit(cache=True)
 def _grow(a):  # pragma: no cover - numba
-    out = np.empty(2 * len(a), dtype=a.dtype)
+    """Twice the rows of a, a copied in."""
+    out = np.empty((2 * len(a),) + a.shape[1:], dtype=a.dtype)
     out[:len(a)] = a
     return out

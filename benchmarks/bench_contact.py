@@ -3,6 +3,7 @@
     python benchmarks/bench_contact.py                 # the Fig. 1 sheet: flat and its waves start
     python benchmarks/bench_contact.py --traj X.traj   # and a relaxed frame (Fig. Membrane_setup)
     python benchmarks/bench_contact.py --relax 200     # and 200 FIRE steps through aseleaf.relax
+    python benchmarks/bench_contact.py --sheets untouched   # one of flat, waves, untouched
 
 Not a test: nothing here asserts a time. Every comparison is a ratio measured
 in one process, with the load average printed beside it (this machine is
@@ -16,7 +17,9 @@ shared). The sheets, all the Fig. `Membrane_setup` sheet (600 × 60 × 2 =
   its worst case, not a sheet that touches itself here and there;
 * *waves*: the figure's own start (every row at its rest length on waves,
   :func:`aseleaf.starts.waves`), whose lobes already pass through each other;
-* the last frame of ``--traj``.
+* the last frame of ``--traj``;
+* *untouched*: a sheet of the same size that touches nothing (√g_xx = 1,
+  flat at rest, noise 0.01): what the term costs where it does nothing.
 
 For each: ``atoms.get_forces()`` through the calculator with contact off;
 with contact on between rebuilds of its Verlet list (the list valid: the
@@ -116,16 +119,23 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--traj", type=Path, help="a trajectory whose last frame is also measured")
     p.add_argument("--relax", type=int, default=0, help="FIRE steps per sheet (0: none)")
-    p.add_argument("--no-waves", action="store_true", help="skip the waves start (25 s to build)")
+    p.add_argument("--sheets", nargs="*", default=["flat", "waves", "untouched"],
+                   choices=["flat", "waves", "untouched"],
+                   help="which sheets (default all; waves takes 25 s to build)")
     a = p.parse_args(argv)
     import aseleaf
 
     sheet(8, 4).get_forces()  # the compiled code from the cache, outside the timings
     warm = aseleaf.strip(16, 4, "1", period=5.0, noise=0.2, contact=True)
     warm.get_forces(), warm.get_stress()
-    todo = [("flat Fig. 1 sheet (bench_kernel's)", sheet(600, 60))]
-    if not a.no_waves:
+    todo = []
+    if "flat" in a.sheets:
+        todo.append(("flat Fig. 1 sheet (bench_kernel's)", sheet(600, 60)))
+    if "waves" in a.sheets:
         todo.append(("waves start of Fig. Membrane_setup", waves_start()))
+    if "untouched" in a.sheets:
+        todo.append(("untouched sheet (√g_xx = 1, flat at rest)",
+                     sheet(600, 60, metric="1", period=600.0)))
     if a.traj:
         todo.append((f"last frame of {a.traj}", aseleaf.load(a.traj)))
     for name, at in todo:

@@ -304,7 +304,7 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     ``contact`` (:mod:`aseleaf.contact`) relaxes with self-contact, ``start``
     ("waves" or "ramp") replaces the setup's; the summary reports the overlaps
     and self-intersections either way. The waves start passes through itself
-    (its lobes overlap: 4,554 atoms at full size), which contact cannot undo
+    (its lobes overlap: 4,552 atoms at full size), which contact cannot undo
     where the mid-surfaces already cross; the ramp grows the lobes from flat,
     so with contact they never pass through each other.
     """

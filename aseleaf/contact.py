@@ -192,8 +192,9 @@ class Contact:
 
     def evaluate(self, pos_i3: np.ndarray, cellx_3: np.ndarray, forces_i3: np.ndarray,
                  energies_i: np.ndarray, virial_6: np.ndarray) -> float:
-        """E_c; −∂E_c/∂x into forces_i3, half of each pair's term into energies_i and
-        Σ (∂E_c/∂u) ⊗ u into virial_6 (each skipped when empty)."""
+        """E_c (one-sided bonds of Eq. `energy2`'s form); −∂E_c/∂x into forces_i3, half of
+        each pair's term into energies_i and Σ (∂E_c/∂u) ⊗ u into virial_6 (each skipped
+        when empty)."""
         i_p, j_p, n_p = self.pairs(pos_i3, cellx_3)
         r = self.params.radius
         if energies_i.size == 0 and virial_6.size == 0:

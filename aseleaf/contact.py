@@ -1,0 +1,654 @@
+"""Self-contact: an excluded-volume term between parts of the sheet far apart at rest.
+
+Eq. `energy2` has no self-avoidance: folds of a relaxed sheet can pass through
+each other. This optional term (``strip(..., contact=True)``) adds a one-sided
+bond of Eq. `energy2`'s own form between every pair of atoms that are far
+apart along the sheet at rest and close in space,
+
+    E_c = s𝒦/(2a) Σ_{(i,j) far} [min(0, |u_ij|² − r_c²)]²,
+
+u_ij = x_j + n c − x_i (n the image across the x period c = cell[0]). Its
+value and first derivative vanish at |u| = r_c, so it is C¹ there; like
+Eq. `energy2` it is a polynomial in the positions (no square root).
+
+**Far apart at rest.** A pair is *far* when its rest distance
+D² = Δ·ḡ·Δ exceeds the exclusion m, with Δ the material vector (the nearest
+material image on a cylinder; the image that matches the deformed one on an
+x-periodic strip) and ḡ the mean of the metric at the two atoms (g_zz = 1).
+Bonded and nearby atoms are never far. The rest distance, not the bare
+material distance, is what matters: on the far side of Fig. `Membrane_setup`
+√g_xx = 0.08, so atoms 12 a apart in the material are 1 a apart at rest.
+
+**Defaults** (for lattice spacing a; two layers are t = a√(2/3) ≈ 0.82 a thick):
+
+* ``radius`` r_c = a, the nearest-neighbour distance: distant parts come no
+  closer than neighbouring atoms of the lattice, so two sheets pressed
+  together stack as the layers do (a layer spacing a√(2/3) between their
+  outer layers, mid-surfaces 2t apart for two layers). It exceeds a/√3, the
+  distance from a lattice triangle's centre to its corners, so every point of
+  a layer is within r_c of one of its atoms: no atom passes through a layer
+  unrepelled. :func:`overlaps` counts pairs closer than 0.5 a, half of r_c.
+* ``stiffness`` s = 1: a pair pressed to just inside r_c = a is as stiff as a
+  lattice bond (4𝒦a, E'' of Eq. `energy2` at rest), so contact forces are
+  of the sheet's own size and the optimizers' step sizes still suit it.
+* ``exclusion`` m = 4a (the rest distance of :func:`overlaps`): beyond the
+  bonds (a), second neighbours (√3 a, 2a) and the pairs across the layers
+  (up to 2.2 a), and large enough that a bend brings no pair within r_c
+  unless the sheet folds back on itself: an arc of rest length 4a has a
+  chord ≥ a down to a bending radius of 0.81 a, the sheet's thickness.
+* ``skin`` 0.5 a of the Verlet list (below).
+
+**Neighbour search.** A Verlet list of the far pairs closer than r_c + skin,
+rebuilt only when an atom has moved more than skin/2 since the last build,
+or the cell has changed; the material test is made once, when the list is
+built, so a call in between costs a pass over the positions and one over the
+list. The build is O(N): blocks of the lattice (:meth:`Contact.blocks`) go
+into a cell list kept in a hash table (any shape, however spread out); pairs
+of neighbouring blocks whose boxes are apart, or all of whose atom pairs are
+near at rest, are skipped whole, so atoms are looked at only where the sheet
+comes back on itself. Periodic strips are searched in the frame of cell[0],
+each block folded into one period whole, so any period works.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from ase import Atoms
+from numba import njit, uint64
+
+from . import _kernels
+from .errors import InputError
+from .lattice import SheetSpec, material_positions
+from .metric import Metric, from_dict
+
+__all__ = ["ContactSpec", "Contact", "resolve", "problems", "overlaps", "far_pairs", "KEYS"]
+
+#: contact parameters and their defaults in units of the lattice spacing a (stiffness in 𝒦)
+DEFAULTS = {"radius": 1.0, "stiffness": 1.0, "exclusion": 4.0, "skin": 0.5}
+KEYS = tuple(DEFAULTS)
+FREE, CELL, CLOSED = 0, 1, 2  # material x: free ends, periodic with a cell, a closed cylinder
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """The contact term's parameters: r_c, s (×𝒦), m and the Verlet skin (lengths absolute)."""
+
+    radius: float = 1.0
+    stiffness: float = 1.0
+    exclusion: float = 4.0
+    skin: float = 0.5
+
+    def todict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def problems(contact: Any, a: float = 1.0) -> list[str]:
+    """Every problem with a ``contact`` option (None, a bool or a dict of :data:`KEYS`).
+
+    Lengths must be finite and > 0 (the skin ≥ 0), the stiffness > 0, and the
+    radius below the exclusion.
+    """
+    if contact is None or isinstance(contact, bool):
+        return []
+    if not isinstance(contact, dict):
+        return [f"contact = {contact!r} must be true, false or a table of "
+                f"{', '.join(KEYS)}"]
+    out = [f"unknown key contact.{k}; valid keys are {', '.join(KEYS)}"
+           for k in sorted(set(contact) - set(KEYS), key=str)]
+    p = {k: DEFAULTS[k] * (1.0 if k == "stiffness" else a) for k in KEYS}
+    for k in KEYS:
+        v = contact.get(k, p[k])
+        ok = (not isinstance(v, bool) and isinstance(v, int | float | np.integer | np.floating)
+              and math.isfinite(v) and (v >= 0 if k == "skin" else v > 0))
+        if not ok:
+            unit = "𝒦" if k == "stiffness" else "a"
+            out.append(f"contact.{k} = {v!r} must be a finite number "
+                       f"{'≥ 0' if k == 'skin' else '> 0'} (default {DEFAULTS[k]:g} {unit})")
+        else:
+            p[k] = float(v)
+    if not out and not p["radius"] < p["exclusion"]:
+        out.append(f"contact.radius = {p['radius']:g} must be below contact.exclusion = "
+                   f"{p['exclusion']:g} (the rest distance beyond which pairs are repelled), "
+                   "or the sheet at rest would repel itself")
+    return out
+
+
+def resolve(contact: Any, a: float = 1.0) -> dict[str, float] | None:
+    """The contact parameters with defaults filled in (None for off); InputError if bad.
+
+    ``None`` or ``False``: off. ``True``: :data:`DEFAULTS` (lengths × a). A
+    dict: those keys, the rest from the defaults.
+    """
+    bad = problems(contact, a)
+    if bad:
+        raise InputError("; ".join(bad))
+    if contact is None or contact is False:
+        return None
+    given = {} if contact is True else contact
+    return ContactSpec(**{k: float(given.get(k, DEFAULTS[k] * (1.0 if k == "stiffness"
+                                                                 else a))) for k in KEYS}
+                       ).todict()
+
+
+class Contact:
+    """The contact term of one sheet: material data, its Verlet list and its evaluation.
+
+    ``evaluate`` adds the term to forces, per-atom energies and the virial and
+    returns its energy; the list is rebuilt when needed (``rebuilds`` counts).
+    """
+
+    def __init__(self, spec: SheetSpec, metric: Metric | dict, params: dict[str, float],
+                 K: float = 1.0):
+        self.spec, self.params = spec, ContactSpec(**params)
+        X_i3, _ = material_positions(spec)
+        L = spec.material_length
+        x = X_i3[:, 0] % L if spec.periodic else X_i3[:, 0]
+        g = from_dict(metric).tensor(x, X_i3[:, 1])
+        self.material_i3 = X_i3
+        self.g_i3 = np.ascontiguousarray(np.stack([np.broadcast_to(c, x.shape) for c in g], 1),
+                                         dtype=np.float64)
+        self.scale = self.params.stiffness * K / (2 * spec.a)  # E_c = scale Σ (r² − r_c²)²
+        self.mode = FREE if not spec.periodic else CLOSED
+        self.rebuilds = 0
+        self._blocks: dict[tuple[float, float], tuple[np.ndarray, ...]] = {}
+        self._ref: np.ndarray | None = None
+        self._ref_cell = np.zeros(3)
+        self.i_p = self.j_p = np.empty(0, dtype=np.int64)
+        self.n_p = np.empty(0, dtype=np.int64)
+
+    def blocks(self, cutoff: float, exclusion: float) -> tuple[np.ndarray, ...]:
+        """Lattice blocks for a search to ``cutoff`` past ``exclusion``: (order, start, rest,
+        X_t, g_t).
+
+        A block is a run of columns of one row, all layers; block b holds atoms
+        order[start[b]:start[b + 1]] (slots t, in which X_t and g_t hold their
+        material positions and metrics), and rest[b] = (x, y, z ranges of their
+        material positions, max g_xx, |g_xy|, g_yy). Its run is as long as keeps
+        its rest diameter below (exclusion − cutoff)/2: two such blocks within
+        cutoff of each other in a sheet near rest are then nearer than the
+        exclusion and skipped without looking at their atoms.
+        """
+        key = (float(cutoff), float(exclusion))
+        if key not in self._blocks:
+            self._blocks[key] = _lattice_blocks(self.spec, self.material_i3, self.g_i3,
+                                                0.5 * (exclusion - cutoff))
+        return self._blocks[key]
+
+    def pairs(self, pos_i3: np.ndarray, cellx_3: np.ndarray):
+        """(i_p, j_p, n_p): the far pairs within r_c + skin, rebuilt if atoms moved > skin/2."""
+        p = self.params
+        if (self._ref is None or not np.array_equal(cellx_3, self._ref_cell)
+                or _moved(pos_i3, self._ref, (0.5 * p.skin) ** 2)):
+            self.i_p, self.j_p, self.n_p = far_pairs(self, pos_i3, cellx_3, p.radius + p.skin,
+                                                     p.exclusion)
+            self._ref = pos_i3.copy()
+            self._ref_cell = np.array(cellx_3, dtype=np.float64)
+            self.rebuilds += 1
+        return self.i_p, self.j_p, self.n_p
+
+    def evaluate(self, pos_i3: np.ndarray, cellx_3: np.ndarray, forces_i3: np.ndarray,
+                 energies_i: np.ndarray, virial_6: np.ndarray) -> float:
+        """E_c (one-sided bonds of Eq. `energy2`'s form); −∂E_c/∂x into forces_i3, half of
+        each pair's term into energies_i and Σ (∂E_c/∂u) ⊗ u into virial_6 (each skipped
+        when empty)."""
+        i_p, j_p, n_p = self.pairs(pos_i3, cellx_3)
+        r = self.params.radius
+        if energies_i.size == 0 and virial_6.size == 0:
+            return _pair_forces(pos_i3, cellx_3, i_p, j_p, n_p, r * r, self.scale, forces_i3)
+        return _pair_terms(pos_i3, cellx_3, i_p, j_p, n_p, r * r, self.scale, forces_i3,
+                           energies_i, virial_6)
+
+
+def far_pairs(model: Contact, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: float,
+              exclusion: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every pair (i, j, n) closer than ``cutoff`` in space, farther than ``exclusion`` at rest.
+
+    Counted once: i < j, or i = j with n > 0 (an atom and its own image).
+    ``n`` is the image of j across cell[0] for these positions, unwrapped or not.
+    The search goes by blocks of the lattice (:meth:`Contact.blocks`): a pair
+    of blocks farther apart in space than ``cutoff``, or all of whose atom
+    pairs are nearer than ``exclusion`` at rest, is skipped whole.
+    """
+    s = model.spec
+    cellx_3 = np.asarray(cellx_3, dtype=np.float64)
+    lam = float(np.sqrt(cellx_3 @ cellx_3))
+    mode = CELL if lam > 0 else model.mode
+    order, start, rest, X_t, g_t = model.blocks(cutoff, exclusion)
+    if mode == CELL:
+        P = np.empty_like(pos_i3)  # one continuous sheet: image n in space is image n in material
+        _kernels.unwrap(pos_i3, cellx_3, s.nx, s.ny, s.layers, P)
+        w_i = np.rint((pos_i3 - P) @ cellx_3 / lam**2).astype(np.int64)
+        frame = _frame(cellx_3 / lam)
+    else:
+        P, w_i, frame = np.ascontiguousarray(pos_i3, dtype=np.float64), None, np.eye(3)
+    q_t, fold_t, fold_b, box = _fold(P, cellx_3, lam, frame, order, start, mode == CELL)
+    shift_t = fold_t if w_i is None else fold_t + w_i[order]
+    half = 0.5 * (box[:, 3:] - box[:, :3])
+    reach = cutoff + 2.0 * float(half.max(initial=0.0))
+    cell_b3, dims, width = _cells(0.5 * (box[:, 3:] + box[:, :3]), lam, reach, mode == CELL)
+    border, bstart, table_key, table_cell = _hash_cells(_keys(cell_b3, dims))
+    return _search(q_t, shift_t, fold_t, fold_b, X_t, g_t, s.material_length, mode,
+                   cutoff * cutoff, exclusion * exclusion, lam, order, start, box, rest,
+                   cell_b3, dims, int(np.ceil(reach / width)), border, bstart, table_key,
+                   table_cell)
+
+
+def _lattice_blocks(spec: SheetSpec, X_i3: np.ndarray, g_i3: np.ndarray,
+                    diameter: float) -> tuple[np.ndarray, ...]:
+    """:meth:`Contact.blocks`: runs of columns of rest diameter ≲ ``diameter``."""
+    nl, ny, nx = spec.layers, spec.ny, spec.nx
+    sx_r = np.sqrt(g_i3[:, 0].reshape(nl, ny, nx).max(axis=(0, 2))) * spec.a  # x spacing at rest
+    y_kr = X_i3[:, 1].reshape(nl, ny, nx)[:, :, 0]
+    across2_r = np.ptp(y_kr, axis=0) ** 2 + np.ptp(X_i3[:, 2]) ** 2  # one column's y, z extent
+    room_r = np.sqrt(np.maximum(diameter**2 - across2_r, 0.0))
+    run_r = np.clip(1 + np.floor(room_r / sx_r), 1, nx).astype(np.int64)
+    first_r = np.concatenate([[0], np.cumsum(-(-nx // run_r))])
+    block_rc = first_r[:-1, None] + np.arange(nx)[None, :] // run_r[:, None]
+    block_i = np.tile(block_rc.ravel(), nl)
+    order = np.argsort(block_i, kind="stable")
+    start = np.concatenate([[0], np.cumsum(np.bincount(block_i, minlength=first_r[-1]))])
+    cols = [X_i3[order, 0], X_i3[order, 1], X_i3[order, 2]]
+    lo = [np.minimum.reduceat(c, start[:-1]) for c in cols]
+    hi = [np.maximum.reduceat(c, start[:-1]) for c in cols]
+    gmax = [np.maximum.reduceat(np.abs(g_i3[order, a]), start[:-1]) for a in range(3)]
+    rest = np.column_stack([lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], *gmax])
+    return (order.astype(np.int64), start.astype(np.int64), np.ascontiguousarray(rest),
+            np.ascontiguousarray(X_i3[order]), np.ascontiguousarray(g_i3[order]))
+
+
+def _frame(e1: np.ndarray) -> np.ndarray:
+    """An orthonormal frame (columns e1, e2, e3) whose first axis is e1."""
+    t = np.eye(3)[int(np.argmin(np.abs(e1)))]
+    e2 = np.cross(e1, t)
+    e2 /= np.linalg.norm(e2)
+    return np.ascontiguousarray(np.column_stack([e1, e2, np.cross(e1, e2)]))
+
+
+def overlaps(atoms: Atoms, distance: float = 0.5, material_distance: float = 4.0) -> int:
+    """The number of atoms within ``distance`` of an atom more than ``material_distance`` away
+    at rest (the rest distance D of this module's docstring, the material distance where g = 1).
+
+    ``atoms`` is an aseleaf sheet (its LeafCalculator carries the sheet and metric).
+    """
+    params = getattr(getattr(atoms, "calc", None), "parameters", None) or {}
+    if "sheet" not in params or "metric" not in params:
+        raise InputError("overlaps() needs an aseleaf sheet (Atoms from aseleaf.strip, "
+                         "cylinder or load)")
+    for name, v in (("distance", distance), ("material_distance", material_distance)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+            raise InputError(f"{name} must be a positive number, got {v!r}")
+    spec = SheetSpec(**params["sheet"])
+    model = Contact(spec, params["metric"], resolve(True, spec.a))
+    pos = np.ascontiguousarray(atoms.positions, dtype=np.float64)
+    cellx = np.array(atoms.cell[0], dtype=np.float64) if atoms.pbc[0] else np.zeros(3)
+    i_p, j_p, _ = far_pairs(model, pos, cellx, float(distance), float(material_distance))
+    return int(np.unique(np.concatenate([i_p, j_p])).size)
+
+
+# ---------------------------------------------------------------------------
+# Numba kernels
+# ---------------------------------------------------------------------------
+@njit(fastmath=True, cache=True)
+def _moved(pos, ref, limit2):  # pragma: no cover - numba
+    """Whether any atom has moved more than √limit2 from ref (or the sizes differ)."""
+    if pos.shape != ref.shape:
+        return True
+    p, r = pos.reshape(-1), ref.reshape(-1)
+    count = 0
+    for i in range(len(pos)):  # a count, not an early exit: LLVM vectorises it
+        d0, d1, d2 = p[3 * i] - r[3 * i], p[3 * i + 1] - r[3 * i + 1], p[3 * i + 2] - r[3 * i + 2]
+        count += d0 * d0 + d1 * d1 + d2 * d2 > limit2
+    return count > 0
+
+
+@njit(fastmath=True, cache=True)
+def _pair_forces(pos, cellx, i_p, j_p, n_p, rc2, scale, forces):  # pragma: no cover - numba
+    """Σ scale (r² − r_c²)² over the pairs with r < r_c, its forces added: the fast path."""
+    e = 0.0
+    for p in range(len(i_p)):
+        i, j, n = i_p[p], j_p[p], n_p[p]
+        ux = pos[j, 0] + n * cellx[0] - pos[i, 0]
+        uy = pos[j, 1] + n * cellx[1] - pos[i, 1]
+        uz = pos[j, 2] + n * cellx[2] - pos[i, 2]
+        d = min(ux * ux + uy * uy + uz * uz - rc2, 0.0)  # no branch: pairs past r_c add 0
+        e += d * d
+        g = 4.0 * scale * d  # ∂E/∂u = g u
+        forces[i, 0] += g * ux
+        forces[i, 1] += g * uy
+        forces[i, 2] += g * uz
+        forces[j, 0] -= g * ux
+        forces[j, 1] -= g * uy
+        forces[j, 2] -= g * uz
+    return scale * e
+
+
+@njit(cache=True)
+def _pair_terms(pos, cellx, i_p, j_p, n_p, rc2, scale, forces, energies,
+                vir):  # pragma: no cover - numba
+    """:func:`_pair_forces`, and half of each pair's term into energies, Σ (∂E/∂u) ⊗ u into
+    vir (each unless empty)."""
+    e = 0.0
+    for p in range(len(i_p)):
+        i, j, n = i_p[p], j_p[p], n_p[p]
+        ux = pos[j, 0] + n * cellx[0] - pos[i, 0]
+        uy = pos[j, 1] + n * cellx[1] - pos[i, 1]
+        uz = pos[j, 2] + n * cellx[2] - pos[i, 2]
+        d = ux * ux + uy * uy + uz * uz - rc2
+        if d >= 0.0:
+            continue
+        t = scale * d * d
+        e += t
+        g = 4.0 * scale * d
+        forces[i, 0] += g * ux
+        forces[i, 1] += g * uy
+        forces[i, 2] += g * uz
+        forces[j, 0] -= g * ux
+        forces[j, 1] -= g * uy
+        forces[j, 2] -= g * uz
+        if energies.size > 0:
+            energies[i] += 0.5 * t
+            energies[j] += 0.5 * t
+        if vir.size > 0:
+            vir[0] += g * ux * ux
+            vir[1] += g * uy * uy
+            vir[2] += g * uz * uz
+            vir[3] += g * uy * uz
+            vir[4] += g * ux * uz
+            vir[5] += g * ux * uy
+    return e
+
+
+@njit(cache=True)
+def _cells(q, lam, cutoff, periodic):  # pragma: no cover - numba
+    """Cell coordinates (N, 3) of q, grid dims (3,) and the x cell width.
+
+    Cells are ≥ cutoff wide; periodic: q[:, 0] ∈ [0, λ) in ⌊λ/cutoff⌋ (≥ 1) cells.
+    """
+    n = len(q)
+    lo, hi = np.empty(3), np.empty(3)
+    for a in range(3):
+        lo[a], hi[a] = q[:, a].min(), q[:, a].max()
+    dims = np.empty(3, dtype=np.int64)
+    width = cutoff
+    if periodic:
+        dims[0] = max(1, int(lam // cutoff))
+        width = lam / dims[0]
+        lo[0] = 0.0
+    else:
+        dims[0] = int((hi[0] - lo[0]) // cutoff) + 1
+    for a in (1, 2):
+        dims[a] = int((hi[a] - lo[a]) // cutoff) + 1
+    cell = np.empty((n, 3), dtype=np.int64)
+    for i in range(n):
+        cell[i, 0] = min(max(int((q[i, 0] - lo[0]) // width), 0), dims[0] - 1)
+        for a in (1, 2):
+            cell[i, a] = min(int((q[i, a] - lo[a]) // cutoff), dims[a] - 1)
+    return cell, dims, width
+
+
+@njit(cache=True)
+def _keys(cell, dims):  # pragma: no cover - numba
+    """One int64 key per cell coordinate: (cx·ny + cy)·nz + cz."""
+    out = np.empty(len(cell), dtype=np.int64)
+    for i in range(len(cell)):
+        out[i] = (cell[i, 0] * dims[1] + cell[i, 1]) * dims[2] + cell[i, 2]
+    return out
+
+
+@njit(cache=True)
+def _slot(table_key, key):  # pragma: no cover - numba
+    """The slot of ``key`` in the open-addressing table (its own, or the empty one it goes to)."""
+    mask = uint64(len(table_key) - 1)
+    h = (uint64(key) * uint64(11400714819323198485)) >> uint64(32)
+    h &= mask
+    while table_key[h] != -1 and table_key[h] != key:
+        h = (h + uint64(1)) & mask
+    return h
+
+
+@njit(cache=True)
+def _hash_cells(keys):  # pragma: no cover - numba
+    """Atoms sorted by cell (counting sort): (order, start, table_key, table_cell).
+
+    Cell c (numbered as first seen) holds order[start[c]:start[c + 1]]; the
+    hash table maps a key to its cell (table_key −1: empty slot).
+    """
+    n = len(keys)
+    size = 2
+    while size < 2 * n:
+        size *= 2
+    table_key = np.full(size, -1, dtype=np.int64)
+    table_cell = np.empty(size, dtype=np.int64)
+    cell_of = np.empty(n, dtype=np.int64)
+    ncell = 0
+    for i in range(n):
+        h = _slot(table_key, keys[i])
+        if table_key[h] == -1:
+            table_key[h] = keys[i]
+            table_cell[h] = ncell
+            ncell += 1
+        cell_of[i] = table_cell[h]
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        start[cell_of[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[cell_of[i]]] = i
+        fill[cell_of[i]] += 1
+    return order, start, table_key, table_cell
+
+
+@njit(cache=True)
+def _fold(P, cellx, lam, frame, order, start, periodic):  # pragma: no cover - numba
+    """Blocks folded into one period: (q_t, fold_t, fold_b, box), atoms in slots t.
+
+    Block b's atoms move together by fold_b periods, so that its mean lies in
+    [0, λ) along cell[0]; q_t are their coordinates in ``frame`` (x along
+    cell[0]), slot by slot (atom order[t] in slot t), and box[b] = (lo, hi)
+    their bounding box.
+    """
+    n, nb = len(P), len(start) - 1
+    q = np.empty_like(P)
+    fold_t = np.zeros(n, dtype=np.int64)
+    fold_b = np.zeros(nb, dtype=np.int64)
+    box = np.empty((nb, 6))
+    for b in range(nb):
+        f = 0
+        if periodic:
+            s = 0.0
+            for t in range(start[b], start[b + 1]):
+                i = order[t]
+                s += P[i, 0] * cellx[0] + P[i, 1] * cellx[1] + P[i, 2] * cellx[2]
+            f = int(np.floor(s / ((start[b + 1] - start[b]) * lam * lam)))
+        fold_b[b] = f
+        box[b, :3], box[b, 3:] = np.inf, -np.inf
+        for t in range(start[b], start[b + 1]):
+            i = order[t]
+            fold_t[t] = f
+            for a in range(3):
+                v = 0.0
+                for c in range(3):
+                    v += (P[i, c] - f * cellx[c]) * frame[c, a]
+                q[t, a] = v
+                box[b, a] = min(box[b, a], v)
+                box[b, 3 + a] = max(box[b, 3 + a], v)
+    return q, fold_t, fold_b, box
+
+
+@njit(cache=True, inline="always")
+def _gap(lo_a, hi_a, lo_b, hi_b):  # pragma: no cover - numba
+    """The gap between intervals [lo_a, hi_a] and [lo_b, hi_b] (0 if they overlap)."""
+    g = lo_b - hi_a
+    h = lo_a - hi_b
+    g = g if g > h else h
+    return g if g > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def _gap2(box, A, B, shift):  # pragma: no cover - numba
+    """The squared distance between the boxes of blocks A and B (B moved by shift along x)."""
+    gx = _gap(box[A, 0], box[A, 3], box[B, 0] + shift, box[B, 3] + shift)
+    gy = _gap(box[A, 1], box[A, 4], box[B, 1], box[B, 4])
+    gz = _gap(box[A, 2], box[A, 5], box[B, 2], box[B, 5])
+    return gx * gx + gy * gy + gz * gz
+
+
+@njit(cache=True)
+def _rest_bound2(rest, A, B, mode, n, L):  # pragma: no cover - numba
+    """An upper bound on D² = Δ·ḡ·Δ over the atom pairs of blocks A and B (B at image n).
+
+    A cylinder takes the least over the images −1, 0, 1 (the atoms' nearest
+    material image is no farther than any one of them).
+    """
+    dy = max(abs(rest[B, 3] - rest[A, 2]), abs(rest[B, 2] - rest[A, 3]))
+    dz = max(abs(rest[B, 5] - rest[A, 4]), abs(rest[B, 4] - rest[A, 5]))
+    gxx, gxy = max(rest[A, 6], rest[B, 6]), max(rest[A, 7], rest[B, 7])
+    gyy = max(rest[A, 8], rest[B, 8])
+    best = np.inf
+    for m in range(-1, 2):
+        if (mode == CLOSED) or m == 0:
+            shift = (n if mode == CELL else m) * L
+            dx = max(abs(rest[B, 1] + shift - rest[A, 0]), abs(rest[B, 0] + shift - rest[A, 1]))
+            best = min(best, gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz)
+    return best
+
+
+@njit(cache=True)
+def _far(X, g, L, mode, i, j, n, m2):  # pragma: no cover - numba
+    """Whether atoms i and j (image n of j; rows of X and g) are farther than √m2 apart at rest."""
+    dx = X[j, 0] - X[i, 0]
+    if mode == CELL:
+        dx += n * L
+    elif mode == CLOSED:
+        dx -= L * np.round(dx / L)
+    dy, dz = X[j, 1] - X[i, 1], X[j, 2] - X[i, 2]
+    gxx = 0.5 * (g[i, 0] + g[j, 0])
+    gxy = 0.5 * (g[i, 1] + g[j, 1])
+    gyy = 0.5 * (g[i, 2] + g[j, 2])
+    return gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz > m2
+
+
+@njit(cache=True)
+def _search(q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start, box, rest,
+            cell, dims, reach, border, bstart, table_key, table_cell):  # pragma: no cover - numba
+    """The far pairs within √cut2 of each other: (i_p, j_p, n_p) (see :func:`far_pairs`).
+
+    Cell by cell of the block grid, its blocks against those of each
+    neighbouring cell forward of it (offset after (0, 0, 0) in order, or the
+    cell itself; B at image k across the period), so each pair of blocks is
+    met once; those that pass :func:`_gap2` and :func:`_rest_bound2` go by
+    atoms both ways round (:func:`_atom_pairs`).
+    """
+    periodic = mode == CELL
+    reach = max(reach, 1) if periodic else 1  # x cells to look across: ⌈(cut + 2 h)/width⌉
+    box_c, rest_c, fold_c = box[border], rest[border], fold_b[border]  # blocks in cell order
+    out = np.empty((1024, 3), dtype=np.int64)
+    m = 0
+    for c in range(len(bstart) - 1):
+        c0 = cell[border[bstart[c]]]
+        for dx in range(0, reach + 1):
+            cx, k = c0[0] + dx, 0
+            if periodic:
+                k = cx // dims[0]
+                cx -= k * dims[0]
+            elif cx >= dims[0]:
+                continue
+            for dy in range(-1 if dx > 0 else 0, 2):
+                cy = c0[1] + dy
+                if cy < 0 or cy >= dims[1]:
+                    continue
+                for dz in range(-1 if dx > 0 or dy > 0 else 0, 2):
+                    cz = c0[2] + dz
+                    if cz < 0 or cz >= dims[2]:
+                        continue
+                    same = dx == 0 and dy == 0 and dz == 0
+                    h = _slot(table_key, (cx * dims[1] + cy) * dims[2] + cz)
+                    if table_key[h] == -1:
+                        continue
+                    c2 = table_cell[h]
+                    for ta in range(bstart[c], bstart[c + 1]):
+                        for tb in range(ta if same else bstart[c2], bstart[c2 + 1]):
+                            if _gap2(box_c, ta, tb, k * lam) >= cut2:
+                                continue
+                            if _rest_bound2(rest_c, ta, tb, mode, k + fold_c[ta] - fold_c[tb],
+                                            L) <= m2:
+                                continue
+                            A, B = border[ta], border[tb]
+                            out, m = _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L,
+                                                 mode, cut2, m2, lam, order, start, box, rest,
+                                                 out, m)
+                            if A != B or k != 0:
+                                out, m = _atom_pairs(B, A, -k, q, shift_t, fold_t, fold_b, X, g,
+                                                     L, mode, cut2, m2, lam, order, start, box,
+                                                     rest, out, m)
+    return out[:m, 0].copy(), out[:m, 1].copy(), out[:m, 2].copy()
+
+
+@njit(cache=True, inline="always")
+def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start,
+                box, rest, out, m):  # pragma: no cover - numba
+    """The far pairs (i in A, j in B at image k) within √cut2, appended to out at row m.
+
+    By slots (q, shift_t, fold_t, X, g are in slot order, contiguous per
+    block). An atom of A farther than √cut2 from B's box, or nearer than √m2
+    at rest to all of B (:func:`_atom_rest_bound2`), is passed over whole.
+    Pairs are kept with j > i (or j = i and n > 0): the call for (B, A, −k)
+    finds the others.
+    """
+    shift = k * lam
+    for s in range(start[A], start[A + 1]):
+        gx = _gap(q[s, 0], q[s, 0], box[B, 0] + shift, box[B, 3] + shift)
+        gy = _gap(q[s, 1], q[s, 1], box[B, 1], box[B, 4])
+        gz = _gap(q[s, 2], q[s, 2], box[B, 2], box[B, 5])
+        if gx * gx + gy * gy + gz * gz >= cut2:
+            continue
+        if _atom_rest_bound2(X, g, s, rest, B, mode, k + fold_t[s] - fold_b[B], L) <= m2:
+            continue
+        i = order[s]
+        for t in range(start[B], start[B + 1]):
+            j = order[t]
+            n = k + shift_t[s] - shift_t[t]
+            if j < i or (j == i and n <= 0):
+                continue
+            ux = q[t, 0] + shift - q[s, 0]
+            uy, uz = q[t, 1] - q[s, 1], q[t, 2] - q[s, 2]
+            if ux * ux + uy * uy + uz * uz >= cut2:
+                continue
+            if not _far(X, g, L, mode, s, t, k + fold_t[s] - fold_t[t], m2):
+                continue
+            if m == len(out):
+                out = _grow(out)
+            out[m, 0], out[m, 1], out[m, 2] = i, j, n
+            m += 1
+    return out, m
+
+
+@njit(cache=True)
+def _atom_rest_bound2(X, g, i, rest, B, mode, n, L):  # pragma: no cover - numba
+    """:func:`_rest_bound2` between the atom in row i of X, g and block B."""
+    dy = max(abs(rest[B, 3] - X[i, 1]), abs(rest[B, 2] - X[i, 1]))
+    dz = max(abs(rest[B, 5] - X[i, 2]), abs(rest[B, 4] - X[i, 2]))
+    gxx, gxy = max(g[i, 0], rest[B, 6]), max(abs(g[i, 1]), rest[B, 7])
+    gyy = max(g[i, 2], rest[B, 8])
+    best = np.inf
+    for m in range(-1, 2):
+        if (mode == CLOSED) or m == 0:
+            shift = (n if mode == CELL else m) * L
+            dx = max(abs(rest[B, 1] + shift - X[i, 0]), abs(rest[B, 0] + shift - X[i, 0]))
+            best = min(best, gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz)
+    return best
+
+
+@njit(cache=True)
+def _grow(a):  # pragma: no cover - numba
+    """Twice the rows of a, a copied in."""
+    out = np.empty((2 * len(a),) + a.shape[1:], dtype=a.dtype)
+    out[:len(a)] = a
+    return out

@@ -26,15 +26,16 @@ in x at once, and it crumples at the lattice scale. Two starts avoid that:
   a curve of bounded curvature (:func:`aseleaf.starts.waves`), each
   term A e^(−y/ℓ) of the metric giving one generation of m waves per period
   with that weight, ``waves`` = (m of the fast term ℓ = 12, m of the slow
-  term ℓ = 36) = (6, 2); FIRE then relaxes the sheet at the paper's metric
-  until fmax or ``final_steps``. Of the starts compared by
-  ``examples/membrane_generations.py`` this one ends lowest (E = 38.15).
+  term ℓ = 36) = (6, 2); the optimizer (``optimizer``, LeafLBFGS) then
+  relaxes the sheet at the paper's metric until fmax or ``final_steps``. Of
+  the starts compared by ``examples/membrane_generations.py`` (with FIRE to
+  fmax 1e-3) this one ends lowest (E = 38.15).
 * ``start="ramp"``: the metric is ramped, the far side kept at rest and the
   edge at rest length L throughout: stage k = 1..``stages`` has
   √g_s = (1 − s) + s(0.7e^(−y/12) + 0.3e^(−y/36)) with period
   λ_s = L √g_s(y_far), the edge-to-bulk ratio 1/√g_s(y_far) rising
   geometrically to 12.3 (s = 1 is the paper's metric); on entering a stage
-  the positions are scaled in x with the period; FIRE relaxes each stage for
+  the positions are scaled in x with the period; the optimizer relaxes each stage for
   ``stage_steps``, the last until fmax or ``final_steps``. The waves that
   form in the first stage are kept, squeezed, through all the others, so
   this start ends with one generation.
@@ -43,7 +44,8 @@ Runs are resumable: each stage is one :func:`aseleaf.relax` with a checkpoint
 (``Membrane_setup.npz`` for the final stage, ``Membrane_setup_stageKK.npz``
 for the ramp's others, saved every 500 steps and on a stop), and ``make``
 resumes every stage whose checkpoint is in ``out``, refusing one saved from
-another setup. FIRE's velocities and time step survive a stop.
+another setup. The optimizer's state (L-BFGS history, FIRE's velocities)
+survives a stop.
 """
 
 from __future__ import annotations
@@ -78,9 +80,12 @@ class Setup:
     scale: float = 1.0
     stages: int = 24
     stage_steps: int = 1000
-    final_steps: int = 40_000
+    final_steps: int = 60_000
     traj_interval: int = 1000
-    fmax: float = 1e-3
+    fmax: float = 1e-4
+    # relax()'s default: to fmax 1e-4 in 27,279 steps (E = 28.419) from the waves start, where
+    # FIRE took 15,769 steps to reach 1e-3 at E = 82.16
+    optimizer: str = "LeafLBFGS"
     noise: float = 0.01
     seed: int = 0
     start: str = "waves"
@@ -142,8 +147,10 @@ class Setup:
 
 FULL = Setup()
 #: quick: a sheet a fifth as long and a third as wide, decay lengths scaled with the width
+#: FIRE: its 1500 steps still show both generations; LeafLBFGS's go deeper and leave the
+#: fast one 0.58 a high at the edge (measured), as the full run's does at fmax 1e-4
 QUICK = Setup(nx=120, ny=20, scale=1 / 3, stages=6, stage_steps=250, final_steps=1500,
-              traj_interval=100, waves=(3, 1))
+              traj_interval=100, waves=(3, 1), optimizer="FIRE")
 
 
 def _stage_files(out: Path, setup: Setup, k: int) -> tuple[Path, Path]:
@@ -180,7 +187,7 @@ def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str,
 
     Each stage is one :func:`aseleaf.relax` with its own checkpoint, resumed
     when the checkpoint is there (a finished stage resumes to its end at once),
-    so FIRE keeps its velocities and time step across a stop. ``state`` holds
+    so the optimizer keeps its state across a stop. ``state`` holds
     the steps, wall time (over every resumed part), one row per stage and the
     log (step, s, energy, fmax) every 10 steps.
     """
@@ -197,7 +204,7 @@ def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str,
         traj, ckpt = _stage_files(out, setup, k)
         resume = ckpt.is_file()
         r = aseleaf.relax(atoms, fmax=setup.fmax, steps=setup.final_steps if k >= setup.stages
-                          else setup.stage_steps, optimizer="FIRE", trajectory=traj,
+                          else setup.stage_steps, optimizer=setup.optimizer, trajectory=traj,
                           traj_interval=setup.traj_interval, checkpoint=ckpt, resume=resume,
                           meta={"figure": LABEL, "setup": state["setup"], "stage": k},
                           progress=progress)
@@ -291,7 +298,7 @@ def _convergence(state: dict[str, Any], path: Path) -> Path:
     ax_s.set_ylabel("growth s (dashed)")
     ax_f.semilogy(rows[:, 0], rows[:, 3], color="C3", lw=1)
     ax_f.set_ylabel(r"fmax / $\mathcal{K}a^2$")
-    ax_f.set_xlabel("FIRE step")
+    ax_f.set_xlabel("step")
     ax_e.set_title("Fig. Membrane_setup: growth of the edge, then relaxation", fontsize=10)
     return plots.save(fig, path)
 
@@ -328,14 +335,15 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
         "figure": LABEL, "nx": setup.nx, "ny": setup.ny, "n_atoms": len(atoms),
         "period": setup.period, "sqrt_gxx_edge": 1.0, "sqrt_gxx_far": setup.sqrt_gxx_far,
         "edge_to_bulk": setup.ratio, "start": setup.start, "wave_numbers": list(setup.waves),
-        "optimizer": "FIRE", "stages": setup.stages if setup.start == "ramp" else 1,
+        "optimizer": setup.optimizer, "stages": setup.stages if setup.start == "ramp" else 1,
         "steps": steps, "energy": float(atoms.get_potential_energy()),
         "fmax": fmax(atoms.get_forces()),
         "converged": bool(state.get("converged", False)), "wall_s": state["wall_s"],
         "wall_s_per_1000_steps": 1000 * state["wall_s"] / max(steps, 1),
         "resumed": bool(state.get("resumed", False)),
         "waves": waves(atoms), **measures,
-        "headline": f"E = {atoms.get_potential_energy():.6f} K a^3 after {steps} FIRE steps"
+        "headline": f"E = {atoms.get_potential_energy():.6f} K a^3 after {steps} "
+                    f"{setup.optimizer} steps"
                     + (" with self-contact" if setup.contact else "")
                     + f", {measures['overlaps']} overlapping atoms"
                     + (f" ({note})" if note else ""),

@@ -7,9 +7,14 @@
     aseleaf paper NAME --out DIR [--quick] a figure of the paper by its label (--list)
     aseleaf export X.traj leaf.glb         mesh of a relaxed sheet (GLB, PLY, STL, OBJ)
     aseleaf plot X.traj [--out PNG]        energy and fmax against optimizer step
+    aseleaf sweep SWEEP.toml --db TARGET [--workers N] [--scheduler ADDRESS]
+                                           relax every point of a sweep on Dask into ase.db
+    aseleaf sweep-plot TARGET --x KEY --y KEY [--by KEY] [--where QUERY] [--out PNG]
+                                           mean and spread of one key against another
 
 Exit codes: 0 done (a relaxation converged); 2 bad input, in one line on
-stderr, never a traceback; 3 a run that diverged; 4 a relaxation that used
+stderr, never a traceback; 3 a run that diverged (for ``sweep``: a point
+that failed, recorded as such); 4 a relaxation that used
 its step budget without converging (its results are written, and
 ``--resume`` with more ``relax.steps`` continues it); 130 stopped by Ctrl-C
 or SIGTERM after writing its state.
@@ -79,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("traj")
     p.add_argument("--out", help="PNG or PDF (default: beside the trajectory)")
     p.set_defaults(func=cmd_plot)
+
+    _add_sweep(sub)
 
     p = sub.add_parser("info", help="describe an aseleaf trajectory")
     p.add_argument("traj")
@@ -315,6 +322,68 @@ def cmd_plot(args) -> int:
 
     out = args.out or str(Path(args.traj).with_suffix(".png"))
     print(plots.convergence(args.traj, out))
+    return 0
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="relax every point of a sweep file on Dask, into ase.db")
+    p.add_argument("config", help="TOML relax config with a [sweep] table (grid, zip)")
+    p.add_argument("--db", required=True, metavar="TARGET",
+                   help="results.db (SQLite) or postgresql://user@host:port/dbname")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or lines")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("sweep-plot", help="one key of a sweep's rows against another")
+    p.add_argument("db", metavar="TARGET", help="the --db of aseleaf sweep")
+    p.add_argument("--x", required=True, help="key on the x axis, e.g. metric_k or bound")
+    p.add_argument("--y", required=True, help="key on the y axis, e.g. ripples or energy")
+    p.add_argument("--by", help="one line per value of this key, e.g. sheet_layers")
+    p.add_argument("--where", help="ase db query selecting rows, e.g. sweep=flower_k")
+    p.add_argument("--out", help="PNG or PDF (default: beside a SQLite TARGET, or here)")
+    p.set_defaults(func=cmd_sweep_plot)
+
+
+def cmd_sweep(args) -> int:
+    """Validate every point, then run those not done yet; exit 3 if any point failed."""
+    from .sweep import load_sweep
+    from .sweep_run import run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers {args.workers}: give at least 1")
+    if args.workers is not None and args.scheduler:
+        raise InputError("--workers starts a local cluster; with --scheduler the cluster's "
+                         "own workers run the points: give one of them")
+    sweep = load_sweep(args.config)
+    print(f"aseleaf sweep {sweep.name}: {len(sweep.points)} points over "
+          f"{', '.join(sweep.keys)} -> {args.db}", file=sys.stderr, flush=True)
+    report = run_sweep(sweep, args.db, workers=args.workers, scheduler=args.scheduler,
+                       progress=False if args.quiet else None)
+    for line in report.errors:
+        print(f"aseleaf: failed: {line}", file=sys.stderr)
+    print(f"{sweep.name}: {report.total} points, {report.skipped} already done, "
+          f"{report.done} done now, {report.failed} failed, {report.wall_s:.1f} s -> {args.db}")
+    return EXIT_DIVERGED if report.failed else 0
+
+
+def cmd_sweep_plot(args) -> int:
+    from . import plots, sweep_db
+
+    db = sweep_db.connect(args.db)
+    table = sweep_db.aggregate(sweep_db.rows(db, args.where), args.x, args.y, args.by)
+    for r in table:
+        print(("" if args.by is None else f"{args.by}={r['by']}  ")
+              + f"{args.x}={r['x']}  {args.y} {r['mean']:.4g} ± {r['std']:.2g} "
+              f"[{r['min']:.4g}, {r['max']:.4g}] n={r['n']}")
+    out = args.out
+    if out is None:
+        stem = "sweep" if sweep_db.is_postgres(args.db) else Path(args.db).stem
+        base = Path(".") if sweep_db.is_postgres(args.db) else Path(args.db).parent
+        out = base / f"{stem}_{args.y}_vs_{args.x}.png"
+    print(plots.sweep(table, out, x=args.x, y=args.y, by=args.by))
     return 0
 
 

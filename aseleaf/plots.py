@@ -355,3 +355,26 @@ def convergence(traj_path: str | Path, out_path: str | Path, interval: int | Non
     for ax in (ax_e, ax_d, ax_f):
         ax.grid(alpha=0.3)
     return save(fig, out_path, dpi=dpi)
+
+
+def sweep(table: list[dict[str, Any]], out_path: str | Path, x: str, y: str,
+          by: str | None = None, dpi: int = 150) -> Path:
+    """``y`` against ``x`` from :func:`aseleaf.sweep_db.aggregate`: the mean over the rows of
+    each point, bars from their smallest to their largest value, a line per value of ``by``.
+    """
+    out_path = check_suffix(out_path)
+    fig = new_figure(figsize=(6.0, 4.2))
+    ax = fig.subplots()
+    for i, b in enumerate(dict.fromkeys(r["by"] for r in table)):
+        sel = [r for r in table if r["by"] == b]
+        xs = np.array([float(r["x"]) for r in sel])
+        mean = np.array([r["mean"] for r in sel])
+        err = np.array([[r["mean"] - r["min"] for r in sel], [r["max"] - r["mean"] for r in sel]])
+        ax.errorbar(xs, mean, yerr=err, fmt="o-", ms=4, lw=1, capsize=3, color=f"C{i % 10}",
+                    label=None if by is None else f"{by} = {b}")
+    n = sum(r["n"] for r in table)
+    ax.set(xlabel=x, ylabel=y, title=f"{y} against {x}: mean over {n} rows, bars min–max")
+    if by is not None:
+        ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return save(fig, out_path, dpi=dpi)

@@ -1,0 +1,166 @@
+"""Sweep files for ``aseleaf sweep``: a relax config plus a ``[sweep]`` table, as points.
+
+A sweep file is a config of ``aseleaf relax`` ([sheet], [metric], [relax],
+[start]) with one more table::
+
+    [sweep]
+    name = "flower_k"                                   # optional; default: the file's stem
+    grid = { "metric.k" = [0.05, 0.2], "relax.seed" = [0, 1, 2] }   # Cartesian product
+    zip  = { "sheet.nx" = [48, 96], "sheet.period" = [40.0, 80.0] }  # paired, equal lengths
+
+Both at once give grid × zip. Each point is the base config with its dotted
+keys set, validated in full by :func:`aseleaf.config.parse_config` before
+any work starts; the first bad point ends in one :class:`InputError` naming
+the point and its keys. A point's id, :func:`point_hash`, is a stable hash of
+its validated config (defaults filled in), so two files that spell the same
+run differently give it the same id.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .config import RunConfig, parse_config
+from .errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Point", "Sweep", "load_sweep", "parse_sweep", "expand", "point_hash", "column"]
+
+SECTIONS = ("sheet", "metric", "relax", "start")
+SWEEP_KEYS = ("name", "grid", "zip")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep: its index, the swept values (dotted keys) and its config."""
+
+    index: int
+    values: dict[str, Any]
+    config: RunConfig
+
+    @property
+    def hash(self) -> str:
+        return point_hash(self.config)
+
+    def label(self) -> str:
+        return ", ".join(f"{k} = {v!r}" for k, v in self.values.items())
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: its name, the swept dotted keys and every point."""
+
+    name: str
+    keys: tuple[str, ...]
+    points: tuple[Point, ...]
+
+
+def point_hash(config: RunConfig | dict[str, Any]) -> str:
+    """16 hex digits of SHA-256 over the config's canonical JSON (sorted keys)."""
+    d = config.todict() if isinstance(config, RunConfig) else config
+    text = json.dumps(d, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def column(dotted: str) -> str:
+    """The ase.db key of a swept dotted key: ``metric.R`` -> ``metric_R``."""
+    return dotted.replace(".", "_")
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read a sweep file and validate every point (see the module docstring)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"no such sweep file: {str(path)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read sweep file {str(path)!r}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{str(path)!r} is not valid TOML: {exc}") from None
+    return parse_sweep(data, base=path.parent, name=path.stem)
+
+
+def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "sweep") -> Sweep:
+    """A :class:`Sweep` from a parsed sweep file; :class:`InputError` on the first bad point."""
+    data = dict(data)
+    table = data.pop("sweep", None)
+    if not isinstance(table, dict):
+        raise InputError("a sweep file needs a [sweep] table with grid = {...} and/or "
+                         "zip = {...} of dotted config keys, e.g. grid = { \"metric.R\" = "
+                         "[20.0, 30.0] }")
+    unknown = sorted(set(table) - set(SWEEP_KEYS))
+    if unknown:
+        raise InputError(f"unknown key sweep.{unknown[0]}; valid keys are "
+                         f"{', '.join(SWEEP_KEYS)}")
+    name = table.get("name", name)
+    if not isinstance(name, str) or not name:
+        raise InputError(f"sweep.name = {name!r} should be a non-empty string")
+    combos = expand(table.get("grid", {}), table.get("zip", {}))
+    keys = tuple(combos[0]) if combos else ()
+    points = tuple(_point(i, len(combos), values, data, base)
+                   for i, values in enumerate(combos))
+    return Sweep(name=name, keys=keys, points=points)
+
+
+def expand(grid: Any, zipped: Any) -> list[dict[str, Any]]:
+    """The swept values of every point: grid (product, first key slowest) × zip (paired)."""
+    for what, table in (("grid", grid), ("zip", zipped)):
+        if not isinstance(table, dict):
+            raise InputError(f"sweep.{what} should be a table of dotted keys to lists, got "
+                             f"{table!r}")
+        for key, values in table.items():
+            _check_key(what, key)
+            if not isinstance(values, list) or not values:
+                raise InputError(f"sweep.{what}.{key!r} = {values!r} should be a non-empty "
+                                 "list of values")
+    both = sorted(set(grid) & set(zipped))
+    if both:
+        raise InputError(f"{both[0]!r} is in both sweep.grid and sweep.zip; give it once")
+    if not grid and not zipped:
+        raise InputError("the [sweep] table sweeps nothing: give grid = {...} and/or zip = {...}")
+    lengths = {key: len(v) for key, v in zipped.items()}
+    if len(set(lengths.values())) > 1:
+        raise InputError("the lists of sweep.zip must have equal lengths, got "
+                         + ", ".join(f"{k}: {n}" for k, n in lengths.items()))
+    grid_part = [dict(zip(grid, c, strict=True)) for c in itertools.product(*grid.values())]
+    zip_part = [dict(zip(zipped, c, strict=True)) for c in zip(*zipped.values(), strict=True)]
+    return [{**g, **z} for g in grid_part for z in (zip_part or [{}])]
+
+
+def _check_key(what: str, key: str) -> None:
+    parts = key.split(".")
+    if len(parts) != 2 or parts[0] not in SECTIONS or not parts[1]:
+        raise InputError(f"sweep.{what} key {key!r} is not a dotted config key "
+                         f"section.key with section one of {', '.join(SECTIONS)} "
+                         "(e.g. \"metric.R\", \"relax.seed\")")
+
+
+def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, Any],
+           base: Path | None) -> Point:
+    """Point ``index``: the base config with ``values`` set, validated."""
+    data = {s: dict(t) if isinstance(t, dict) else t for s, t in base_config.items()}
+    for dotted, value in values.items():
+        section, key = dotted.split(".")
+        table = data.setdefault(section, {})
+        if not isinstance(table, dict):
+            raise InputError(f"point {index + 1} of {n}: [{section}] must be a table")
+        table[key] = value
+    label = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+    try:
+        config = parse_config(data, base=base)
+    except InputError as exc:
+        msg = str(exc).replace("invalid config, ", "").replace("\n  - ", "; ")
+        msg = msg.removeprefix("invalid config: ")
+        raise InputError(f"point {index + 1} of {n} ({label}): {msg}") from None
+    return Point(index=index, values=dict(values), config=config)

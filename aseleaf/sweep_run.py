@@ -31,6 +31,8 @@ __all__ = ["run_point", "measures", "run_sweep", "SweepReport", "WORKER_ENV", "l
 #: the environment of a local cluster's worker processes: one thread for Numba and BLAS
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
               "MKL_NUM_THREADS": "1"}
+#: how long to wait for the scheduler at --scheduler
+SCHEDULER_TIMEOUT = "10s"
 #: a rim amplitude (units of a) from which a frame counts as the onset of ripples
 ONSET_AMPLITUDE = 0.3
 
@@ -159,7 +161,7 @@ def _client(workers: int | None, scheduler: str | None):
         cluster = local_cluster(workers)
         return Client(cluster), cluster
     try:
-        return Client(scheduler, timeout="10s"), None
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(f"cannot reach the Dask scheduler at --scheduler {scheduler!r}: "
                          f"{exc}; start one with `dask scheduler` and workers with "

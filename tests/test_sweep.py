@@ -1,0 +1,320 @@
+"""``aseleaf sweep``: points, validation, Dask (local and remote), ase.db (SQLite, PostgreSQL),
+resume after a killed client, failed points, sweep-plot.
+
+Sheets are 16 × 4 × 2 = 128 atoms relaxed for 40 steps, so a point takes
+well under a second once Numba's cache is warm; most of a test's time is the
+Dask cluster starting its worker processes.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+from aseleaf.cli import main
+from aseleaf.errors import InputError
+from aseleaf.sweep import expand, load_sweep, parse_sweep, point_hash
+
+BASE = """\
+[sheet]
+geometry = "strip"
+nx = 16
+ny = 4
+layers = 2
+period = 12.0
+
+[metric]
+kind = "linear"
+sqrt_g0 = 1.0
+R = 20.0
+
+[relax]
+fmax = 1e-3
+steps = {steps}
+initial = "flat"
+"""
+#: 2 × 3 = 6 points, the two with relax.initial = "missing.traj" fail when they run
+SWEEP = BASE + """
+[sweep]
+grid = { "metric.R" = [20.0, 30.0] }
+zip = { "relax.seed" = [0, 1, 2], "relax.initial" = ["flat", "flat", "missing.traj"] }
+"""
+BIN = Path(sys.executable).parent
+
+
+def write(tmp_path: Path, text: str, name: str = "sweep.toml", steps: int = 40) -> Path:
+    path = tmp_path / name
+    path.write_text(text.replace("{steps}", str(steps)))
+    return path
+
+
+def _rows(target: str):
+    from ase.db import connect
+
+    return list(connect(target).select())
+
+
+# --- points ---------------------------------------------------------------------------------
+
+def test_grid_times_zip_in_order():
+    pts = expand({"sheet.x": [1, 2], "sheet.y": [3, 4]}, {"relax.u": [5, 6], "relax.v": [7, 8]})
+    assert len(pts) == 8
+    assert pts[0] == {"sheet.x": 1, "sheet.y": 3, "relax.u": 5, "relax.v": 7}
+    assert pts[1] == {"sheet.x": 1, "sheet.y": 3, "relax.u": 6, "relax.v": 8}
+    assert pts[-1] == {"sheet.x": 2, "sheet.y": 4, "relax.u": 6, "relax.v": 8}
+
+
+@pytest.mark.parametrize("sweep, words", [
+    ({"grid": {"R": [1.0]}}, ["'R'", "dotted", "metric.R"]),
+    ({"grid": {"sheets.nx": [10]}}, ["'sheets.nx'", "sheet, metric, relax, start"]),
+    ({"zip": {"metric.R": [20.0], "relax.seed": [0, 1]}}, ["equal lengths", "metric.R: 1"]),
+    ({"grid": {"metric.R": []}}, ["non-empty list"]),
+    ({"grid": {"metric.R": [20.0]}, "zip": {"metric.R": [30.0]}}, ["both"]),
+    ({"gird": {"metric.R": [20.0]}}, ["sweep.gird", "grid, zip"]),
+    ({}, ["sweeps nothing"]),
+])
+def test_bad_sweep_tables(sweep, words):
+    from aseleaf.sweep import tomllib
+
+    data = tomllib.loads(BASE.replace("{steps}", "40"))
+    with pytest.raises(InputError) as err:
+        parse_sweep({**data, "sweep": sweep})
+    assert "\n" not in str(err.value)
+    for w in words:
+        assert w in str(err.value)
+
+
+@pytest.mark.parametrize("grid, words", [
+    ('"relax.fmax" = [1e-3, -1.0]', ["point 2 of 2", "relax.fmax = -1.0", "positive"]),
+    ('"relax.bogus" = [1]', ["point 1 of 1", "relax.bogus", "valid keys are"]),
+    ('"sheet.nx" = [16, 2.5]', ["point 2 of 2", "sheet.nx = 2.5", "integer"]),
+    ('"metric.kind" = ["linear", "wobbly"]', ["point 2 of 2", "wobbly"]),
+])
+def test_a_bad_point_stops_before_any_work(tmp_path, capsys, grid, words):
+    path = write(tmp_path, BASE + f"\n[sweep]\ngrid = {{ {grid} }}\n")
+    db = tmp_path / "results.db"
+    assert main(["sweep", str(path), "--db", str(db)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    for w in words:
+        assert w in err
+    assert not db.exists()
+
+
+def test_point_hash_is_the_full_config(tmp_path):
+    a = load_sweep(write(tmp_path, SWEEP, "a.toml"))
+    # the same runs, with a default spelled out and the keys in another order
+    spelled = SWEEP.replace('initial = "flat"\n', 'initial = "flat"\noptimizer = "FIRE"\n')
+    b = load_sweep(write(tmp_path, spelled, "b.toml"))
+    assert [p.hash for p in a.points] == [p.hash for p in b.points]
+    assert len({p.hash for p in a.points}) == 6
+    assert a.points[0].hash == point_hash(a.points[0].config.todict())
+    assert a.name == "a" and a.keys == ("metric.R", "relax.seed", "relax.initial")
+
+
+# --- running --------------------------------------------------------------------------------
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _pg_bindir() -> Path:
+    try:
+        named = subprocess.run(["pg_config", "--bindir"], capture_output=True, text=True,
+                               check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        named = ""
+    for d in [named, *sorted(glob.glob("/usr/lib/postgresql/*/bin"), reverse=True)]:
+        if d and (Path(d) / "initdb").is_file() and (Path(d) / "pg_ctl").is_file():
+            return Path(d)
+    pytest.fail("the PostgreSQL server (initdb, pg_ctl) is not installed: `pg_config --bindir` "
+                f"names {named or 'nothing'} and /usr/lib/postgresql/*/bin holds none; install "
+                "Debian's postgresql package (apt-get install postgresql), as .ci/run does")
+
+
+@pytest.fixture(scope="module")
+def postgres():
+    """A PostgreSQL server of its own on a free port of 127.0.0.1, trust auth; its URL."""
+    bindir = _pg_bindir()
+    root = Path(tempfile.mkdtemp(prefix="aseleaf-pg-"))
+    as_pg = []
+    if os.geteuid() == 0:  # initdb refuses root: run the server as the postgres user
+        shutil.chown(root, "postgres", "postgres")
+        as_pg = ["runuser", "-u", "postgres", "--"]
+    port, data = _free_port(), root / "data"
+    run = dict(check=True, capture_output=True, text=True)
+    subprocess.run([*as_pg, bindir / "initdb", "-D", data, "-A", "trust", "-U", "postgres",
+                    "-N"], **run)
+    subprocess.run([*as_pg, bindir / "pg_ctl", "-D", data, "-l", root / "server.log", "-w",
+                    "-o", f"-p {port} -k {root} -c listen_addresses=127.0.0.1 -c fsync=off",
+                    "start"], **run)
+    try:
+        subprocess.run([*as_pg, bindir / "createdb", "-h", "127.0.0.1", "-p", str(port), "-U",
+                        "postgres", "aseleaf"], **run)
+        yield f"postgresql://postgres@127.0.0.1:{port}/aseleaf"
+    finally:
+        subprocess.run([*as_pg, bindir / "pg_ctl", "-D", data, "-m", "immediate", "stop"],
+                       capture_output=True)
+        shutil.rmtree(root, ignore_errors=True)
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def target(request, tmp_path):
+    if request.param == "sqlite":
+        return str(tmp_path / "results.db")
+    return request.getfixturevalue("postgres")
+
+
+def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture):
+    path = write(tmp_path, SWEEP)
+    assert main(["sweep", str(path), "--db", target, "--workers", "2", "--quiet"]) == 3
+    out, err = capsys.readouterr()
+    assert "6 points, 0 already done, 4 done now, 2 failed" in out
+    assert err.count("aseleaf: failed: point") == 2 and "no such trajectory file" in err
+    rows = _rows(target)
+    assert len(rows) == 6 and len({r.point for r in rows}) == 6
+    assert {r.point for r in rows} == {p.hash for p in load_sweep(path).points}
+    done = [r for r in rows if r.status == "done"]
+    failed = [r for r in rows if r.status == "failed"]
+    assert len(done) == 4 and len(failed) == 2
+    for r in done:
+        assert r.natoms == 128 and r.energy > 0 and r.fmax > 0 and r.steps == 40
+        assert r.converged is False and r.wall_s > 0 and r.period == 12.0
+        assert r.sweep == "sweep" and r.metric_R in (20.0, 30.0) and r.relax_seed in (0, 1)
+        assert r.data["config"]["metric"]["R"] == r.metric_R
+        assert r.data["config"]["relax"]["seed"] == r.relax_seed
+    assert {(r.metric_R, r.relax_seed) for r in done} == {(20.0, 0), (20.0, 1), (30.0, 0),
+                                                          (30.0, 1)}
+    assert all("missing.traj" in r.error and r.relax_initial == "missing.traj" for r in failed)
+    ids = {r.point: r.id for r in done}
+
+    # again: the done points are skipped, the failed ones retried (and fail again), one row each
+    assert main(["sweep", str(path), "--db", target, "--workers", "1", "--quiet"]) == 3
+    assert "4 already done, 0 done now, 2 failed" in capsys.readouterr().out
+    rows = _rows(target)
+    assert len(rows) == 6 and len({r.point for r in rows}) == 6
+    assert {r.point: r.id for r in rows if r.status == "done"} == ids
+
+    listing = subprocess.run([BIN / "ase", "db", target, "-c", "id,point,status,metric_R"],
+                             capture_output=True, text=True, check=True).stdout
+    assert "Rows: 6" in listing and listing.count("done") == 4
+    png = tmp_path / "energy.png"
+    assert main(["sweep-plot", target, "--x", "metric_R", "--y", "energy", "--by",
+                 "relax_seed", "--out", str(png)]) == 0
+    table = capsys.readouterr().out
+    assert "relax_seed=0  metric_R=20.0  energy" in table and "n=1" in table
+    assert is_picture(png)
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """`dask scheduler` and one `dask worker` (one thread, Numba and BLAS single-threaded)."""
+    sched_file = tmp_path / "scheduler.json"
+    logs = [open(tmp_path / n, "w") for n in ("scheduler.log", "worker.log")]  # noqa: SIM115
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+           "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", sched_file],
+                              stdout=logs[0], stderr=subprocess.STDOUT, env=env)]
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        procs.append(subprocess.Popen([BIN / "dask", "worker", "--scheduler-file", sched_file,
+                                       "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],
+                                      stdout=logs[1], stderr=subprocess.STDOUT, env=env))
+        import json
+
+        from distributed import Client
+
+        address = json.loads(sched_file.read_text())["address"]
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=60)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+        for f in logs:
+            f.close()
+
+
+def test_sweep_sent_to_a_running_scheduler(tmp_path, dask_cluster, capsys):
+    path = write(tmp_path, BASE + '\n[sweep]\nname = "remote"\ngrid = { "metric.R" = [20.0, '
+                 '30.0], "relax.seed" = [0, 1] }\n')
+    db = tmp_path / "remote.db"
+    assert main(["sweep", str(path), "--db", str(db), "--scheduler", dask_cluster,
+                 "--quiet"]) == 0
+    assert "4 points, 0 already done, 4 done now, 0 failed" in capsys.readouterr().out
+    rows = _rows(str(db))
+    assert len(rows) == 4 and all(r.status == "done" and r.sweep == "remote" for r in rows)
+
+
+def test_an_unreachable_scheduler_is_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("aseleaf.sweep_run.SCHEDULER_TIMEOUT", "2s")
+    path = write(tmp_path, BASE + '\n[sweep]\ngrid = { "relax.seed" = [0] }\n')
+    code = main(["sweep", str(path), "--db", str(tmp_path / "r.db"), "--scheduler",
+                 f"tcp://127.0.0.1:{_free_port()}", "--quiet"])
+    assert code == 2
+    errors = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("aseleaf: error")]
+    assert len(errors) == 1 and "cannot reach the Dask scheduler at --scheduler" in errors[0]
+
+
+@pytest.mark.parametrize("db, words", [("results.sqlite", "ending in .db"),
+                                       ("nowhere/results.db", "no such folder"),
+                                       ("postgresql://nobody@127.0.0.1:1/x", "cannot reach")])
+def test_bad_targets(tmp_path, capsys, db, words):
+    path = write(tmp_path, BASE + '\n[sweep]\ngrid = { "relax.seed" = [0] }\n')
+    target = db if db.startswith("postgresql") else str(tmp_path / db)
+    assert main(["sweep", str(path), "--db", target]) == 2
+    assert words in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_resume_after_the_client_is_killed(tmp_path, capsys):
+    """SIGKILL the client once 2 of 8 points are in; the rerun does the rest, no duplicates."""
+    path = write(tmp_path, BASE + '\n[sweep]\ngrid = { "metric.R" = [20.0, 25.0, 30.0, 35.0], '
+                 '"relax.seed" = [0, 1] }\n', steps=150)
+    db = tmp_path / "results.db"
+    client = subprocess.Popen([BIN / "aseleaf", "sweep", path, "--db", db, "--workers", "1"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
+    t0 = time.perf_counter()
+    try:
+        while time.perf_counter() - t0 < 120 and client.poll() is None:
+            if db.exists() and len(_rows(str(db))) >= 2:
+                break
+            time.sleep(0.2)
+        assert client.poll() is None, "the sweep ended before it could be killed"
+        client.send_signal(signal.SIGKILL)
+        client.wait()
+        t_kill = time.perf_counter() - t0
+    finally:
+        try:  # the client's orphaned worker processes
+            os.killpg(client.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    at_kill = len(_rows(str(db)))
+    assert 2 <= at_kill < 8
+    assert main(["sweep", str(path), "--db", str(db), "--workers", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert f"8 points, {at_kill} already done, {8 - at_kill} done now, 0 failed" in out
+    rows = _rows(str(db))
+    assert len(rows) == 8 and len({r.point for r in rows}) == 8
+    assert all(r.status == "done" for r in rows)
+    print(f"\nkill/resume: 8 points; {at_kill} rows when the client was killed at "
+          f"{t_kill:.1f} s; the rerun ran {8 - at_kill}; 8 rows, 8 points")

@@ -107,19 +107,24 @@ def measures(atoms, trajectory: str | Path | None = None) -> dict[str, Any]:
                                  "rim_radius", "height_ptp")}
         out["splay"] = d["rim_planarity"]["splay"]
         if trajectory is not None:
-            out.update(_onset(trajectory, atoms.calc.parameters["a"]))
+            out.update(_onset(trajectory, atoms))
         return out
     return {"period": float(atoms.cell[0, 0])} if atoms.pbc[0] else {}
 
 
-def _onset(trajectory: str | Path, a: float) -> dict[str, int]:
+def _onset(trajectory: str | Path, atoms) -> dict[str, int]:
+    """The first frame of ``trajectory`` (positions on ``atoms``'s lattice) with ripples."""
     from ase.io.trajectory import Trajectory
 
     from . import flower
 
+    a = float(atoms.calc.parameters["sheet"].get("a", 1.0))
+    probe = atoms.copy()  # keeps the material coordinates the rim is found by
+    probe.calc = atoms.calc
     with Trajectory(str(trajectory)) as traj:
         for frame in traj:
-            m = flower.rim_measures(frame)
+            probe.positions = frame.positions
+            m = flower.rim_measures(probe)
             if m["ripples"] > 0 and m["amplitude"] >= ONSET_AMPLITUDE * a:
                 return {"onset_ripples": m["ripples"], "onset_step": int(frame.info["step"])}
     return {"onset_ripples": 0, "onset_step": -1}

@@ -318,3 +318,21 @@ def test_resume_after_the_client_is_killed(tmp_path, capsys):
     assert all(r.status == "done" for r in rows)
     print(f"\nkill/resume: 8 points; {at_kill} rows when the client was killed at "
           f"{t_kill:.1f} s; the rerun ran {8 - at_kill}; 8 rows, 8 points")
+
+
+def test_a_cylinder_point_measures_its_rim():
+    """run_point on a 24 × 4 × 2 cylinder at bound 3: ripples, rim, bound and the onset."""
+    from aseleaf.config import parse_config
+    from aseleaf.sweep_run import run_point
+
+    cfg = parse_config({"sheet": {"geometry": "cylinder", "nx": 24, "ny": 4, "origin": "edge"},
+                        "metric": {"kind": "inverse", "k": 0.8},
+                        "relax": {"fmax": 1e-3, "steps": 200, "initial": "taper",
+                                  "noise": 1e-2, "traj_interval": 10}})
+    r = run_point(cfg)
+    assert r["status"] == "done", r.get("error")
+    m = r["measures"]
+    assert m["bound"] == pytest.approx(24 / (2 * 3.141592653589793) * 0.8)
+    assert m["ripples"] > 0 and 0 < m["rim_radius"] < 24 / (2 * 3.141592653589793)
+    assert m["onset_ripples"] > 0 and 0 < m["onset_step"] <= r["steps"]
+    assert r["atoms"].get_potential_energy() == pytest.approx(r["energy"])

@@ -26,7 +26,8 @@ from . import sweep_db
 from .config import RunConfig
 from .sweep import Sweep
 
-__all__ = ["run_point", "measures", "run_sweep", "SweepReport", "WORKER_ENV", "local_cluster"]
+__all__ = ["run_point", "worker_threads", "measures", "run_sweep", "SweepReport", "WORKER_ENV",
+           "local_cluster"]
 
 #: the environment of a local cluster's worker processes: one thread for Numba and BLAS
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
@@ -42,6 +43,16 @@ def _one_thread() -> None:
     import numba
 
     numba.set_num_threads(1)
+
+
+def worker_threads() -> dict[str, Any]:
+    """What a worker runs with: its thread variables, Numba's threads, each BLAS pool's."""
+    import numba
+    from threadpoolctl import threadpool_info
+
+    return {"env": {k: os.environ.get(k) for k in WORKER_ENV},
+            "numba": numba.get_num_threads(),
+            "blas": [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]}
 
 
 def run_point(config: RunConfig) -> dict[str, Any]:

@@ -218,6 +218,19 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture):
     assert is_picture(png)
 
 
+def test_local_workers_run_one_numba_and_one_blas_thread():
+    from distributed import Client
+
+    from aseleaf.sweep_run import WORKER_ENV, local_cluster, worker_threads
+
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        assert list(client.nthreads().values()) == [1, 1]
+        seen = client.run(worker_threads)
+    assert len(seen) == 2
+    for w in seen.values():
+        assert w["env"] == WORKER_ENV and w["numba"] == 1 and set(w["blas"]) <= {1}
+
+
 @pytest.fixture
 def dask_cluster(tmp_path):
     """`dask scheduler` and one `dask worker` (one thread, Numba and BLAS single-threaded)."""

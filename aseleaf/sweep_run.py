@@ -164,7 +164,7 @@ def local_cluster(workers: int | None):
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV}
     with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                            dashboard_address=None, silence_logs=logging.ERROR,
+                            dashboard_address=":0", silence_logs=logging.ERROR,
                             env=dict(WORKER_ENV))
 
 

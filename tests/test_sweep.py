@@ -170,6 +170,16 @@ def postgres():
         shutil.rmtree(root, ignore_errors=True)
 
 
+@pytest.fixture(scope="module")
+def local2():
+    """One LocalCluster of 2 workers (the one ``aseleaf sweep --workers 2`` makes) for the
+    tests that need a cluster but not their own; its scheduler's address."""
+    from aseleaf.sweep_run import local_cluster
+
+    with local_cluster(2) as cluster:
+        yield cluster.scheduler_address
+
+
 @pytest.fixture(params=["sqlite", "postgresql"])
 def target(request, tmp_path):
     if request.param == "sqlite":
@@ -177,9 +187,11 @@ def target(request, tmp_path):
     return request.getfixturevalue("postgres")
 
 
-def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture):
+def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, local2):
+    """SQLite: ``--workers 2`` starts its own cluster; PostgreSQL: the same cluster, shared."""
     path = write(tmp_path, SWEEP)
-    assert main(["sweep", str(path), "--db", target, "--workers", "2", "--quiet"]) == 3
+    cluster = (["--workers", "2"] if target.endswith(".db") else ["--scheduler", local2])
+    assert main(["sweep", str(path), "--db", target, *cluster, "--quiet"]) == 3
     out, err = capsys.readouterr()
     assert "6 points, 0 already done, 4 done now, 2 failed" in out
     assert err.count("aseleaf: failed: point") == 2 and "no such trajectory file" in err
@@ -201,7 +213,7 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture):
     ids = {r.point: r.id for r in done}
 
     # again: the done points are skipped, the failed ones retried (and fail again), one row each
-    assert main(["sweep", str(path), "--db", target, "--workers", "1", "--quiet"]) == 3
+    assert main(["sweep", str(path), "--db", target, "--scheduler", local2, "--quiet"]) == 3
     assert "4 already done, 0 done now, 2 failed" in capsys.readouterr().out
     rows = _rows(target)
     assert len(rows) == 6 and len({r.point for r in rows}) == 6
@@ -218,12 +230,12 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture):
     assert is_picture(png)
 
 
-def test_local_workers_run_one_numba_and_one_blas_thread():
+def test_local_workers_run_one_numba_and_one_blas_thread(local2):
     from distributed import Client
 
-    from aseleaf.sweep_run import WORKER_ENV, local_cluster, worker_threads
+    from aseleaf.sweep_run import WORKER_ENV, worker_threads
 
-    with local_cluster(2) as cluster, Client(cluster) as client:
+    with Client(local2) as client:
         assert list(client.nthreads().values()) == [1, 1]
         seen = client.run(worker_threads)
     assert len(seen) == 2
@@ -298,7 +310,7 @@ def test_bad_targets(tmp_path, capsys, db, words):
 
 
 @pytest.mark.slow
-def test_resume_after_the_client_is_killed(tmp_path, capsys):
+def test_resume_after_the_client_is_killed(tmp_path, capsys, local2):
     """SIGKILL the client once 2 of 8 points are in; the rerun does the rest, no duplicates."""
     path = write(tmp_path, BASE + '\n[sweep]\ngrid = { "metric.R" = [20.0, 25.0, 30.0, 35.0], '
                  '"relax.seed" = [0, 1] }\n', steps=150)
@@ -323,7 +335,7 @@ def test_resume_after_the_client_is_killed(tmp_path, capsys):
             pass
     at_kill = len(_rows(str(db)))
     assert 2 <= at_kill < 8
-    assert main(["sweep", str(path), "--db", str(db), "--workers", "2", "--quiet"]) == 0
+    assert main(["sweep", str(path), "--db", str(db), "--scheduler", local2, "--quiet"]) == 0
     out = capsys.readouterr().out
     assert f"8 points, {at_kill} already done, {8 - at_kill} done now, 0 failed" in out
     rows = _rows(str(db))

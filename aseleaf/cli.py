@@ -374,6 +374,7 @@ def cmd_sweep_plot(args) -> int:
 
     db = sweep_db.connect(args.db)
     table = sweep_db.aggregate(sweep_db.rows(db, args.where), args.x, args.y, args.by)
+    print(f"# {args.y}: mean ± sample std [min, max] over the n rows of each point")
     for r in table:
         print(("" if args.by is None else f"{args.by}={r['by']}  ")
               + f"{args.x}={r['x']}  {args.y} {r['mean']:.4g} ± {r['std']:.2g} "

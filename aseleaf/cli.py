@@ -376,8 +376,8 @@ def cmd_sweep_plot(args) -> int:
     table = sweep_db.aggregate(sweep_db.rows(db, args.where), args.x, args.y, args.by)
     print(f"# {args.y}: mean ± sample std [min, max] over the n rows of each point")
     for r in table:
-        print(("" if args.by is None else f"{args.by}={r['by']}  ")
-              + f"{args.x}={r['x']}  {args.y} {r['mean']:.4g} ± {r['std']:.2g} "
+        print(("" if args.by is None else f"{args.by}={_short(r['by'])}  ")
+              + f"{args.x}={_short(r['x'])}  {args.y} {r['mean']:.4g} ± {r['std']:.2g} "
               f"[{r['min']:.4g}, {r['max']:.4g}] n={r['n']}")
     out = args.out
     if out is None:
@@ -386,6 +386,10 @@ def cmd_sweep_plot(args) -> int:
         out = base / f"{stem}_{args.y}_vs_{args.x}.png"
     print(plots.sweep(table, out, x=args.x, y=args.y, by=args.by))
     return 0
+
+
+def _short(v):
+    return f"{v:.6g}" if isinstance(v, float) else v
 
 
 def cmd_info(args) -> int:

@@ -226,7 +226,7 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, l
     assert main(["sweep-plot", target, "--x", "metric_R", "--y", "energy", "--by",
                  "relax_seed", "--out", str(png)]) == 0
     table = capsys.readouterr().out
-    assert "relax_seed=0  metric_R=20.0  energy" in table and "n=1" in table
+    assert "relax_seed=0  metric_R=20  energy" in table and "n=1" in table
     assert is_picture(png)
 
 

@@ -27,7 +27,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["RunConfig", "load_config", "parse_config", "DEFAULTS"]
+__all__ = ["RunConfig", "load_config", "read_toml", "parse_config", "DEFAULTS"]
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "sheet": {"geometry": "strip", "nx": 200, "ny": 12, "layers": 2, "period": None,
@@ -73,18 +73,22 @@ class RunConfig:
 
 def load_config(path: str | Path) -> RunConfig:
     """Read and validate a TOML config file."""
+    return parse_config(read_toml(path), base=Path(path).parent)
+
+
+def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
+    """The tables of a TOML file; an :class:`InputError` naming the ``what`` file otherwise."""
     path = Path(path)
     try:
         text = path.read_text()
     except FileNotFoundError:
-        raise InputError(f"no such config file: {str(path)!r}") from None
+        raise InputError(f"no such {what} file: {str(path)!r}") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read config {str(path)!r}: {exc}") from None
+        raise InputError(f"cannot read {what} {str(path)!r}: {exc}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{str(path)!r} is not valid TOML: {exc}") from None
-    return parse_config(data, base=path.parent)
 
 
 def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:

@@ -21,18 +21,12 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import RunConfig, parse_config
+from .config import RunConfig, parse_config, read_toml
 from .errors import InputError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["Point", "Sweep", "load_sweep", "parse_sweep", "expand", "point_hash", "column"]
 
@@ -80,15 +74,7 @@ def column(dotted: str) -> str:
 def load_sweep(path: str | Path) -> Sweep:
     """Read a sweep file and validate every point (see the module docstring)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"no such sweep file: {str(path)!r}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read sweep file {str(path)!r}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{str(path)!r} is not valid TOML: {exc}") from None
-    return parse_sweep(data, base=path.parent, name=path.stem)
+    return parse_sweep(read_toml(path, "sweep"), base=path.parent, name=path.stem)
 
 
 def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "sweep") -> Sweep:

@@ -84,7 +84,7 @@ def test_grid_times_zip_in_order():
     ({}, ["sweeps nothing"]),
 ])
 def test_bad_sweep_tables(sweep, words):
-    from aseleaf.sweep import tomllib
+    from aseleaf.config import tomllib
 
     data = tomllib.loads(BASE.replace("{steps}", "40"))
     with pytest.raises(InputError) as err:

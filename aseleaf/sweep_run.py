@@ -214,7 +214,7 @@ def _gather(client, db, sweep: Sweep, todo: list, report: SweepReport,
 
     futures = {client.submit(run_point, p.config, key=f"aseleaf-point-{p.hash}", pure=False): p
                for p in todo}
-    bar = _Bar(report, client, progress)
+    bar = _Bar(report, client, progress, pending=len(futures))
     try:
         for fut in as_completed(futures):
             p = futures.pop(fut)
@@ -239,7 +239,7 @@ def _gather(client, db, sweep: Sweep, todo: list, report: SweepReport,
 class _Bar:
     """tqdm over points on a terminal (done, failed, running); a line a point otherwise."""
 
-    def __init__(self, report: SweepReport, client, enabled: bool | None):
+    def __init__(self, report: SweepReport, client, enabled: bool | None, pending: int):
         self.report, self.enabled = report, enabled is not False
         self.threads = max(1, sum(client.nthreads().values()))
         self.bar = None
@@ -248,6 +248,7 @@ class _Bar:
 
             self.bar = tqdm(total=report.total, initial=report.skipped, unit="point",
                             desc="sweep", dynamic_ncols=True)
+            self.bar.set_postfix(done=0, failed=0, running=min(pending, self.threads))
 
     def update(self, point, result: dict[str, Any], pending: int) -> None:
         r = self.report

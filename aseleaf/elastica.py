@@ -45,6 +45,7 @@ __all__ = [
     "shoot",
     "iter_continuation",
     "continuation",
+    "solve_period",
     "ShootingError",
 ]
 
@@ -816,3 +817,23 @@ def continuation(
         if callback is not None:
             callback(sol)
     return out
+
+
+def solve_period(sqrt_g0: float, theta_f: float, C1: float = 2.0, C2: float = 3.0) -> Solution:
+    """The periodic solution of period ``theta_f`` on the branch at ``sqrt_g0``.
+
+    Up to one analytic period Θ = 2π/|α| (Eq. `vectors`), shooting from the
+    analytic guess; beyond it, pseudo-arclength continuation along the branch
+    at fixed √g0 to θf, then multiple shooting (segments of π/2) from the
+    nearest solution: one long wave over a strip of many analytic periods.
+    The continuation takes seconds for θf = 2Θ and minutes for θf = 6Θ.
+    """
+    from .analytic import theta_period
+
+    theta_1 = theta_period(sqrt_g0)
+    if theta_f <= theta_1 * (1 + 1e-12):
+        return shoot(sqrt_g0=sqrt_g0, theta_f=theta_f, C1=C1, C2=C2)
+    branch = continuation(sqrt_g0, theta_f, C1, C2, method="arclength")
+    nearest = min(branch, key=lambda sol: abs(sol.theta_f - theta_f))
+    return shoot(sqrt_g0=sqrt_g0, theta_f=theta_f, C1=C1, C2=C2, guess=nearest,
+                 segment_length=math.pi / 2)  # multiple shooting: long periods

@@ -16,6 +16,8 @@ analytic   x-periodic strips, √g_xx(y)   Eq. `vectors` of Sec. VIII, the metri
                                          linearised on the centre line
 taper      cylinders, √g_xx(y)           the surface of revolution nearest the metric
 waves      x-periodic strips             every row at its rest length, folded in waves
+elastica   x-periodic strips, √g_xx      Eq. `VAR4`'s Euler–Lagrange solution (Sec. XI),
+           linear in y                   e.g. one long wave over a long strip
 =========  ============================  =============================================
 
 Seeded noise: ``noise`` is an amplitude in units of a, drawn from
@@ -41,7 +43,7 @@ from .lattice import Lattice, SheetSpec, row_rest_lengths
 from .metric import Metric, from_dict, y_profile
 
 __all__ = ["Start", "STARTS", "names", "positions", "problems",
-           "flat", "analytic", "taper", "waves", "taper_profile"]
+           "flat", "analytic", "taper", "waves", "elastica", "taper_profile"]
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,8 @@ class Start:
     needs_period: bool        # an x-periodic strip
     needs_y_metric: bool      # √g_xx of y alone, g_xy = 0, g_yy = 1
     summary: str
+    #: (spec, metric) -> further reasons it cannot start that sheet, once the above hold
+    check: Callable[[SheetSpec, Metric | dict], list[str]] | None = None
 
     @property
     def options(self) -> dict[str, Any]:
@@ -79,6 +83,10 @@ class Start:
             except InputError as exc:
                 out.append(f"the {self.name!r} start needs √g_xx of y alone ({exc}); starts "
                            f"for this metric: {', '.join(applicable(spec, metric))}")
+                return out
+        if self.check is not None and not out:
+            out += [f"the {self.name!r} start {p}; starts for this sheet: "
+                    f"{', '.join(applicable(spec, metric))}" for p in self.check(spec, metric)]
         return out
 
 
@@ -288,11 +296,86 @@ def waves(atoms: Atoms, *, modes=((2, 1.0, math.inf),), seed: int | None = 0,
     return pos
 
 
+def _centre_line(spec: SheetSpec, metric: Metric | dict, lam: float) -> tuple[float, float,
+                                                                            float]:
+    """(s0, ∂√g_xx/∂y, √g0 = s0·L/λ) of √g_xx(y) on the line y = 0 of a strip of period λ."""
+    prof = y_profile(from_dict(metric))
+    s0, ds0 = float(prof.sqrt_gxx(np.array(0.0))), float(prof.dsqrt_gxx(np.array(0.0)))
+    return s0, ds0, s0 * spec.material_length / lam
+
+
+#: how far √g_xx may depart from linear in y, relative to √g_xx(0), for the elastica start
+LINEAR_TOL = 1e-9
+
+
+def _elastica_problems(spec: SheetSpec, metric: Metric | dict) -> list[str]:
+    """Why Eq. `VAR4` does not describe this strip: √g_xx not linear in y, or not compressed."""
+    from dataclasses import replace
+
+    from .lattice import material_positions
+
+    s0, ds0, sqrt_g0 = _centre_line(spec, metric, float(spec.period))
+    out = []
+    if not (sqrt_g0 > 1 and ds0 < 0):
+        out.append(f"needs a strip compressed into its period (√g0 = √g_xx(0)·L/λ = "
+                   f"{sqrt_g0:.4g} must exceed 1) and √g_xx falling with y (∂√g_xx/∂y = "
+                   f"{ds0:.4g} at y = 0)")
+    y_r = np.unique(material_positions(replace(spec, nx=3))[0][:, 1])
+    off = np.abs(y_profile(from_dict(metric)).sqrt_gxx(y_r) - (s0 + ds0 * y_r)).max()
+    if not off <= LINEAR_TOL * abs(s0):
+        out.append(f"solves Eq. VAR4, which holds for √g_xx linear in y (√g_xx(0)(1 − y/R)); "
+                   f"this metric departs from its tangent at y = 0 by {off:.3g} over the "
+                   "strip (the 'analytic' start linearises it)")
+    return out
+
+
+def elastica(atoms: Atoms, *, waves: int | None = None) -> np.ndarray:
+    """Eq. `VAR4`'s Euler–Lagrange solution (Sec. XI) on an x-periodic strip, √g_xx linear.
+
+    For √g_xx = s0(1 − y/R) (Eq. `linear_metric`; R = −s0/∂√g_xx(0)/∂y) and a
+    strip of material length L held at period λ, the centre line has arc
+    length s0·L, turns through θ = s0·L/R and is compressed by
+    √g0 = s0·L/λ. The solution of period θf = s0·L/(R·``waves``) at that √g0
+    (:func:`aseleaf.elastica.solve_period`) is laid on the lattice,
+    u = l(θ) + r̂2 y + r̂3 z with θ = s0·x/R (Eq. `uform2`,
+    :func:`aseleaf.shape.frame_positions`). ``waves`` = 1 is one long wave over
+    the whole strip; the default is the number of analytic periods the strip
+    holds (θ/Θ rounded, Θ = 2π/|α|), one wave each. No noise: the solution
+    leaves the plane. The bending and torsion coefficients are the two-layer
+    lattice's, C1:C2 = 2:3. A wave longer than one analytic period is reached by
+    continuation along the branch, which takes minutes for six periods.
+    """
+    from . import elastica as el
+    from .analytic import theta_period
+    from .shape import frame_positions
+
+    lat = _lattice(atoms)
+    spec = lat.spec
+    lam = float(atoms.cell[0, 0])
+    s0, ds0, sqrt_g0 = _centre_line(spec, atoms.calc.parameters["metric"], lam)
+    R = -s0 / ds0
+    theta = s0 * spec.material_length / R
+    if waves is None:
+        waves = max(1, round(theta / theta_period(sqrt_g0)))
+    if isinstance(waves, bool) or not isinstance(waves, int) or waves < 1:
+        raise InputError(f"waves must be a positive integer, got {waves!r}")
+    try:
+        sol = el.solve_period(sqrt_g0, theta / waves)
+    except el.ShootingError as exc:
+        raise InputError(f"no Euler-Lagrange solution of period θf = {theta / waves:.6g} at "
+                         f"√g0 = {sqrt_g0:.6g} ({waves} waves): {exc}") from None
+    X = lat.material_i3.copy()
+    X[:, 0] *= s0
+    return frame_positions(X, R, lambda th: sol.frame(th, R))
+
+
 STARTS: dict[str, Start] = {s.name: s for s in (
     Start("flat", flat, None, False, False, "flat, z-noise (a cylinder rolled at R∞)"),
     Start("analytic", analytic, "strip", True, True, "Eq. vectors of Sec. VIII"),
     Start("taper", taper, "cylinder", False, True, "surface of revolution nearest the metric"),
     Start("waves", waves, "strip", True, False, "rows at rest length, folded in waves"),
+    Start("elastica", elastica, "strip", True, True, "Euler-Lagrange solution of Eq. VAR4",
+          check=_elastica_problems),
 )}
 
 
@@ -315,9 +398,10 @@ def applicable(spec: SheetSpec, metric: Metric | dict) -> list[str]:
             try:
                 if s.needs_y_metric:
                     y_profile(from_dict(metric))
-                out.append(s.name)
             except InputError:
-                pass
+                continue
+            if s.check is None or not s.check(spec, metric):
+                out.append(s.name)
     return out
 
 

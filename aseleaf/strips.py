@@ -10,7 +10,6 @@ All three share one strip: L = 200 a, 12 rows (w = 11√(3/4) a), two layers
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -76,14 +75,9 @@ def euler_lagrange(s: PaperStrip = PAPER, waves: int | None = None) -> elastica.
     over the whole strip, θf = periods·2π/|α|, reached by continuation along
     the branch at fixed √g0.
     """
-    theta_1 = analytic.theta_period(s.sqrt_g0)
-    theta_f = theta_1 * s.periods / (s.periods if waves is None else waves)
-    if theta_f <= theta_1 * (1 + 1e-12):
-        return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f)
-    branch = elastica.continuation(s.sqrt_g0, theta_f, method="arclength")
-    nearest = min(branch, key=lambda sol: abs(sol.theta_f - theta_f))
-    return elastica.shoot(sqrt_g0=s.sqrt_g0, theta_f=theta_f, guess=nearest,
-                          segment_length=math.pi / 2)  # multiple shooting: long periods
+    theta_f = analytic.theta_period(s.sqrt_g0) * s.periods / (s.periods if waves is None
+                                                               else waves)
+    return elastica.solve_period(s.sqrt_g0, theta_f)
 
 
 def sheet(s: PaperStrip = PAPER):

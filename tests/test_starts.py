@@ -15,7 +15,7 @@ PAPER_R = 200 / math.pi
 
 
 def test_every_start_is_documented_and_lists_its_options():
-    assert list(starts.STARTS) == ["flat", "analytic", "taper", "waves"]
+    assert list(starts.STARTS) == ["flat", "analytic", "taper", "waves", "elastica"]
     for s in starts.STARTS.values():
         assert s.function.__doc__ and s.summary
         assert all(k.isidentifier() for k in s.options)
@@ -86,6 +86,75 @@ def test_start_options_are_checked():
         aseleaf.relax(at, initial="wavy")
     with pytest.raises(InputError, match="n_periods must be a positive integer"):
         starts.positions(at, "analytic", n_periods=0)
+
+
+def _long_strip_start(n: int) -> np.ndarray:
+    """What examples/long_strips.py relaxed for n periods: one Euler-Lagrange wave, θf = nπ."""
+    from aseleaf import strips
+
+    s = strips.PaperStrip(periods=n)
+    at = strips.sheet(s)
+    return strips.el_positions(at, strips.euler_lagrange(s, waves=1), s)
+
+
+def _paper_config(n: int, **start) -> dict:
+    """examples/long_strips.toml's point n: L = 200n, λ = 150n, √g_xx = 1 − πy/200."""
+    return {"sheet": {"nx": 200 * n, "ny": 12, "period": 150.0 * n},
+            "metric": {"kind": "linear", "sqrt_g0": 1.0, "R": PAPER_R},
+            "relax": {"initial": "elastica", "steps": 0}, "start": start}
+
+
+def test_elastica_start_is_the_long_strips_shape():
+    """n = 1: the Euler-Lagrange solution of θf = π, as long_strips.py mapped it, to 1e-12 a;
+    the config's start (relax.initial = "elastica") and its lattice energy (README: 4.98)."""
+    cfg = parse_config(_paper_config(1, waves=1))
+    at = cfg.build()
+    r = aseleaf.relax(at, steps=0, initial="elastica", start_options=cfg.start)
+    np.testing.assert_allclose(at.positions, _long_strip_start(1), rtol=0, atol=1e-12)
+    assert r.initial == "elastica" and r.energy == pytest.approx(4.98, abs=0.01)
+    # the default: one wave per analytic period, here one
+    np.testing.assert_array_equal(starts.positions(cfg.build(), "elastica"), at.positions)
+
+
+@pytest.mark.slow
+def test_elastica_start_of_one_long_wave_over_two_periods():
+    """n = 2, waves = 1: continuation to θf = 2π (~20 s, twice), the long_strips.py shape."""
+    at = parse_config(_paper_config(2, waves=1)).build()
+    np.testing.assert_allclose(starts.positions(at, "elastica", waves=1), _long_strip_start(2),
+                               rtol=0, atol=1e-10)
+
+
+def test_elastica_start_scales_the_centre_line_by_sqrt_gxx_0():
+    """√g_xx = 1.2(1 − y/R) at λ = 180: rows start near their rest length 1.2·L as for
+    s0 = 1, not crushed to L."""
+    at = aseleaf.strip(200, 12, M.Linear(1.2, 1.2 * PAPER_R), period=180.0)
+    at.positions = starts.positions(at, "elastica")
+    assert at.get_potential_energy() < 10
+
+
+@pytest.mark.parametrize("metric, period, match", [
+    (M.Inverse(0.01), 150.0, "linear in y.*departs from its tangent at y = 0 by 0.00"),
+    ("1 - y/63.66 + 0.001*y**2", 150.0, "linear in y"),
+    ("1 - y/63.66 + 0.01*sin(x)", 150.0, "needs √g_xx of y alone"),
+    (M.Linear(1.0, PAPER_R), 250.0, "compressed into its period.*0.8 must exceed 1"),
+    (M.Linear(1.0, PAPER_R), None, "for x-periodic strips"),
+])
+def test_elastica_start_refuses_what_eq_var4_does_not_describe(metric, period, match):
+    at = aseleaf.strip(200, 12, metric, period=period)
+    spec, g = at.calc.lattice.spec, at.calc.parameters["metric"]
+    with pytest.raises(InputError, match=match):
+        starts.positions(at, "elastica")
+    assert "elastica" not in starts.applicable(spec, g)
+    assert "elastica" in starts.applicable(spec, {"kind": "linear", "sqrt_g0": 1.0,
+                                                  "R": PAPER_R}) or period != 150.0
+
+
+def test_elastica_start_options_are_checked():
+    at = aseleaf.strip(200, 12, M.Linear(1.0, PAPER_R), period=150.0)
+    with pytest.raises(InputError, match="waves must be a positive integer"):
+        starts.positions(at, "elastica", waves=0)
+    with pytest.raises(InputError, match="relax.initial = 'elastica'.*no option 'wave'"):
+        parse_config(_paper_config(1, wave=1))
 
 
 def _config(**start):

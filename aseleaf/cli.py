@@ -195,6 +195,10 @@ def _new_config(args, paths: dict[str, Path]):
     if args.config is None:
         raise InputError("give a CONFIG.toml (or --resume DIR to continue a run)")
     cfg = load_config(args.config)
+    if cfg.stages:
+        raise InputError(f"{args.config!r} has {len(cfg.stages)} [[stage]] table(s): aseleaf "
+                         "relax runs [relax] alone; run the stages with aseleaf sweep (a "
+                         "[sweep] table of one point), or drop them")
     existing = [n for n in ("leaf.traj", "summary.json", "checkpoint.npz") if paths[n].exists()]
     if existing and not args.overwrite:
         raise InputError(f"{str(paths['leaf.traj'].parent)!r} already holds "

@@ -10,6 +10,27 @@ starts. Sections and keys (every key optional but the metric)::
     [start]   the options of the start named by relax.initial (aseleaf.starts),
               e.g. modes = [[6, 0.7, 12.0], [2, 0.3, 36.0]] for "waves";
               its seed and noise are relax.seed and relax.noise
+    [[stage]] further relaxations, in order, each from where the last ended:
+              optimizer, fmax, steps, maxstep, traj_interval (default: [relax]'s),
+              and name, under which ``aseleaf sweep`` records the state at its end
+
+A config with stages relaxes [relax] first (stage 0), then each [[stage]]:
+FIRE to fmax 1e-3, then LBFGS to finish, then a deep LBFGS stage to 1e-4 is
+
+    [relax]
+    optimizer = "FIRE"
+    fmax = 1e-3
+    steps = 15000
+
+    [[stage]]
+    name = "shallow"          # the state at fmax 1e-3, in shallow_* keys
+    optimizer = "LBFGS"
+    steps = 5000
+
+    [[stage]]
+    optimizer = "LBFGS"
+    fmax = 1e-4
+    steps = 3000
 """
 
 from __future__ import annotations
@@ -36,8 +57,10 @@ DEFAULTS: dict[str, dict[str, Any]] = {
               "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
               "traj_interval": 100, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
 }
+#: the keys a [[stage]] table may set; the others are [relax]'s for every stage
+STAGE_KEYS = ("name", "optimizer", "fmax", "steps", "maxstep", "traj_interval")
 _TYPES = {
-    "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
+    "name": str, "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
     "origin": str, "a": (int, float), "K": (int, float), "optimizer": str, "fmax": (int, float),
     "steps": int, "free_period": bool, "initial": str, "seed": int, "noise": (int, float),
     "maxstep": (int, float), "traj_interval": int, "checkpoint_interval": int,
@@ -54,11 +77,15 @@ class RunConfig:
     relax: dict[str, Any]
     start: dict[str, Any] = field(default_factory=dict)  # options of the relax.initial start
     source: dict[str, Any] = field(default_factory=dict)  # as written, for summary.json
+    #: the [[stage]] tables, each with every key of STAGE_KEYS but name filled in
+    stages: list[dict[str, Any]] = field(default_factory=list)
 
     def todict(self) -> dict[str, Any]:
         out = {"sheet": self.sheet, "metric": self.metric, "relax": self.relax}
         if self.start:
             out["start"] = self.start
+        if self.stages:
+            out["stage"] = self.stages
         return out
 
     def build(self):
@@ -94,9 +121,9 @@ def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
 def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
     """Validate a config dict, listing every problem in one :class:`InputError`."""
     errors: list[str] = []
-    for section in sorted(set(data) - {"sheet", "metric", "relax", "start"}):
+    for section in sorted(set(data) - {"sheet", "metric", "relax", "start", "stage"}):
         errors.append(f"unknown section [{section}]; valid sections are [sheet], [metric], "
-                      "[relax], [start]")
+                      "[relax], [start], [[stage]]")
     merged: dict[str, dict[str, Any]] = {}
     for section, defaults in DEFAULTS.items():
         given = data.get(section, {})
@@ -120,6 +147,7 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
         if not (sheet["K"] > 0 and math.isfinite(sheet["K"])):
             errors.append(f"sheet.K = {sheet['K']!r} must be a positive number")
     errors += _relax_problems(relax)
+    stages = _stages(data.get("stage", []), relax, errors)
     if relax["free_period"] and sheet.get("period") is None:
         errors.append("relax.free_period = true needs sheet.period (an x-periodic strip)")
     metric = data.get("metric")
@@ -146,7 +174,36 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
         raise InputError(f"invalid config, {len(errors)} problems:\n  - " + "\n  - ".join(errors))
     if isinstance(relax["initial"], str) and relax["initial"].endswith(".traj") and base:
         relax["initial"] = str((base / relax["initial"]).resolve())
-    return RunConfig(sheet=sheet, metric=metric, relax=relax, start=dict(start), source=data)
+    return RunConfig(sheet=sheet, metric=metric, relax=relax, start=dict(start), source=data,
+                     stages=stages)
+
+
+def _stages(given: Any, relax: dict[str, Any], errors: list[str]) -> list[dict[str, Any]]:
+    """The [[stage]] tables with [relax]'s values filled in; their problems go to ``errors``."""
+    if not isinstance(given, list) or not all(isinstance(t, dict) for t in given):
+        errors.append(f"stage must be an array of tables ([[stage]]), got {given!r}")
+        return []
+    out, names = [], set()
+    for k, table in enumerate(given, start=1):
+        where = f"stage {k}" + (f" ({table['name']!r})" if "name" in table else "")
+        for key in sorted(set(table) - set(STAGE_KEYS)):
+            errors.append(f"{where}: unknown key {key}; a [[stage]] takes "
+                          f"{', '.join(STAGE_KEYS)} (the other keys are [relax]'s)")
+        bad = [key for key in STAGE_KEYS if key in table and not _type_ok(key, table[key])]
+        errors += [f"{where}: {key} = {table[key]!r} should be {_type_name(key)}" for key in bad]
+        stage = {**{key: relax[key] for key in STAGE_KEYS if key != "name"},
+                 **{key: v for key, v in table.items() if key in STAGE_KEYS and key not in bad}}
+        name = stage.get("name")
+        if name is not None and (not name.isidentifier() or name in names):
+            errors.append(f"{where}: name {name!r} must be a new identifier (it prefixes the "
+                          "keys that record the stage, e.g. deep_energy)")
+        names.add(name)
+        checked = {**relax, **{key: v for key, v in stage.items() if key != "name"}}
+        errors += [f"{where}: {p.removeprefix('relax.')}" for p in _relax_problems(checked)
+                   if any(p.startswith(f"relax.{key} ") or p.startswith(f"relax.{key}:")
+                          for key in table)]
+        out.append(stage)
+    return out
 
 
 class _Unchecked:

@@ -10,9 +10,13 @@ column), and key-value pairs:
 * ``converged``, ``steps``, ``wall_s`` (the worker's wall time for the point);
 * each swept key with its dots as underscores (``metric_R``, ``relax_seed``);
 * the measures of :func:`aseleaf.sweep_run.measures` (``ripples``,
-  ``rim_radius``, ``bound``, ... for cylinders; ``period`` for x-periodic strips).
+  ``rim_radius``, ``bound``, ... for cylinders; ``period`` for x-periodic strips);
+* for each named [[stage]] NAME, the state at its end: ``NAME_energy``,
+  ``NAME_fmax``, ``NAME_steps`` (counted from the first stage's start),
+  ``NAME_converged`` and ``NAME_`` + each measure (``shallow_ripples``).
 
-``row.data`` holds ``config`` (the full validated config) and ``measures``.
+``row.data`` holds ``config`` (the full validated config), ``measures`` and,
+with stages, ``stages`` (one record a stage).
 """
 
 from __future__ import annotations
@@ -95,10 +99,17 @@ def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
     for key in ("converged", "steps", "wall_s"):
         kvp[key] = result.get(key)
     kvp.update(result.get("measures", {}))
+    for st in result.get("stages", []):
+        if st.get("name"):
+            kvp.update({f"{st['name']}_{k}": st[k] for k in ("energy", "fmax", "steps",
+                                                                "converged")})
+            kvp.update({f"{st['name']}_{k}": v for k, v in st["measures"].items()})
     if result.get("error"):
         kvp["error"] = result["error"][:500]
     kvp = {k: v for k, v in ((k, _kv(v)) for k, v in kvp.items()) if v is not None}
     data = {"config": point.config.todict(), "measures": result.get("measures", {})}
+    if result.get("stages"):
+        data["stages"] = result["stages"]
     if result.get("error"):
         data["error"] = result["error"]
     atoms = result.get("atoms")

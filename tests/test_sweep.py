@@ -361,3 +361,93 @@ def test_a_cylinder_point_measures_its_rim():
     assert m["ripples"] > 0 and 0 < m["rim_radius"] < 24 / (2 * 3.141592653589793)
     assert m["onset_ripples"] > 0 and 0 < m["onset_step"] <= r["steps"]
     assert r["atoms"].get_potential_energy() == pytest.approx(r["energy"])
+
+
+# --- stages ---------------------------------------------------------------------------------
+
+STAGED = """\
+[sheet]
+geometry = "cylinder"
+nx = 24
+ny = 4
+origin = "edge"
+
+[metric]
+kind = "inverse"
+k = 0.8
+
+[relax]
+optimizer = "FIRE"
+fmax = 1e-3
+steps = 60
+initial = "taper"
+noise = 1e-2
+traj_interval = 10
+
+[[stage]]
+name = "shallow"
+optimizer = "LBFGS"
+steps = 40
+
+[[stage]]
+optimizer = "LBFGS"
+fmax = 1e-4
+steps = 30
+traj_interval = 50
+
+[sweep]
+grid = { "relax.seed" = [0] }
+"""
+
+
+def test_stages_run_in_order_and_a_named_one_is_recorded(tmp_path):
+    """FIRE, then LBFGS ("shallow"), then a deep LBFGS stage, as examples/flower_sweep/ do:
+    each from where the last ended; the row is the final state, shallow_* the named one's."""
+    from aseleaf import sweep_db
+    from aseleaf.sweep_run import run_point
+
+    sw = load_sweep(write(tmp_path, STAGED))
+    cfg = sw.points[0].config
+    assert [s["optimizer"] for s in cfg.stages] == ["LBFGS", "LBFGS"]
+    assert cfg.stages[0] == {"optimizer": "LBFGS", "fmax": 1e-3, "steps": 40, "maxstep": None,
+                             "traj_interval": 10, "name": "shallow"}
+    r = run_point(cfg)
+    assert r["status"] == "done", r.get("error")
+    st = r["stages"]
+    assert [s["stage"] for s in st] == [0, 1, 2] and [s["name"] for s in st] == [
+        None, "shallow", None]
+    assert st[0]["stage_steps"] == 60 and not st[0]["converged"]  # FIRE used its budget
+    assert st[0]["energy"] > st[1]["energy"] >= st[2]["energy"] == r["energy"]
+    assert r["steps"] == st[2]["steps"] == sum(s["stage_steps"] for s in st)
+    assert st[1]["measures"]["ripples"] >= 0 and "onset_step" not in st[1]["measures"]
+    assert r["fmax"] == st[2]["fmax"] and r["converged"] == st[2]["converged"]
+    db = sweep_db.connect(str(tmp_path / "staged.db"))
+    sweep_db.write_result(db, sw, sw.points[0], r)
+    row = db.get(point=sw.points[0].hash)
+    assert row.energy == pytest.approx(r["energy"]) and row.steps == r["steps"]
+    assert row.shallow_energy == pytest.approx(st[1]["energy"])
+    assert row.shallow_steps == 60 + st[1]["stage_steps"]
+    assert row.shallow_ripples == st[1]["measures"]["ripples"] and row.ripples >= 0
+    assert len(row.data["stages"]) == 3 and row.data["config"]["stage"][1]["fmax"] == 1e-4
+
+
+@pytest.mark.parametrize("stage, words", [
+    ('optimizer = "LBFSG"', ["stage 1", "unknown optimizer 'LBFSG'"]),
+    ('initial = "flat"', ["stage 1", "unknown key initial", "[relax]'s"]),
+    ('name = "2deep"', ["stage 1 ('2deep')", "identifier"]),
+    ("fmax = -1e-3", ["stage 1", "fmax = -0.001 must be a positive number"]),
+])
+def test_bad_stages_stop_before_any_work(tmp_path, capsys, stage, words):
+    path = write(tmp_path, BASE + f"\n[[stage]]\n{stage}\n\n[sweep]\ngrid = {{ "
+                 '"relax.seed" = [0] }\n')
+    assert main(["sweep", str(path), "--db", str(tmp_path / "r.db")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    for w in words:
+        assert w in err
+
+
+def test_relax_refuses_a_config_with_stages(tmp_path, capsys):
+    path = write(tmp_path, BASE + '\n[[stage]]\noptimizer = "LBFGS"\n', "staged.toml")
+    assert main(["relax", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "aseleaf relax runs [relax] alone" in capsys.readouterr().err

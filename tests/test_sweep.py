@@ -451,3 +451,18 @@ def test_relax_refuses_a_config_with_stages(tmp_path, capsys):
     path = write(tmp_path, BASE + '\n[[stage]]\noptimizer = "LBFGS"\n', "staged.toml")
     assert main(["relax", str(path), "--out", str(tmp_path / "out")]) == 2
     assert "aseleaf relax runs [relax] alone" in capsys.readouterr().err
+
+
+def test_the_example_sweep_files_are_valid():
+    """examples/long_strips.toml and examples/flower_sweep/*.toml: every point validates."""
+    root = Path(__file__).parents[1] / "examples"
+    counts = {p.stem: len(load_sweep(p).points)
+              for p in [root / "long_strips.toml", *sorted((root / "flower_sweep").glob("*.toml"))]}
+    assert counts == {"long_strips": 6, "R": 15, "k": 27, "layers": 15, "ny": 9, "quick": 6}
+    long = load_sweep(root / "long_strips.toml")
+    assert {p.config.relax["initial"] for p in long.points} == {"elastica"}
+    assert all(p.config.start == {"waves": 1} for p in long.points)
+    for p in (root / "flower_sweep").glob("*.toml"):
+        stages = load_sweep(p).points[0].config.stages
+        assert [(s.get("name"), s["optimizer"], s["fmax"]) for s in stages] == [
+            ("shallow", "LBFGS", 1e-3), (None, "LBFGS", 1e-4)]

@@ -121,6 +121,8 @@ def cmd_relax(args) -> int:
     if not args.resume:
         for n in ("summary.json", "checkpoint.npz"):
             paths[n].unlink(missing_ok=True)
+        for f in out.glob("checkpoint.stage*.npz"):
+            f.unlink()
     _announce(cfg, atoms, paths, args)
     summary, code = _run_relax(cfg, atoms, paths, args)
     summary["status"] = {0: "converged", EXIT_NOT_CONVERGED: "not converged",
@@ -135,9 +137,11 @@ def cmd_relax(args) -> int:
 
     summary["mesh"] = str(export(atoms, out / "leaf.glb"))
     write_json_atomic(paths["summary.json"], summary)
+    last = ([cfg.relax, *cfg.stages])[summary.get("stage", 0)]
     print(f"{summary['status']}: energy {summary['energy']:.6f} K a^3  "
-          f"fmax {summary.get('fmax', float('nan')):.2e} (target {cfg.relax['fmax']:g})  "
-          f"steps {summary.get('steps', '?')} of {cfg.relax['steps']}"
+          f"fmax {summary.get('fmax', float('nan')):.2e} (target {last['fmax']:g})  "
+          + (f"stage {summary['stage']} of {len(cfg.stages)}: " if cfg.stages else "")
+          + f"steps {summary.get('steps', '?')} of {last['steps']}"
           + (f"  wall {summary['wall_s']:.1f} s" if "wall_s" in summary else "")
           + f"  -> {paths['leaf.traj']}")
     return code
@@ -150,9 +154,11 @@ def _announce(cfg, atoms, paths: dict[str, Path], args) -> None:
         f", period {s['period']:g}" if s.get("period") is not None else "")
     start = "resumed from its checkpoint" if args.resume else f"start {r['initial']}"
     log = "no log" if args.quiet else f"log {paths['relax.log']}"
+    then = "".join(f", then {st['optimizer']} to {st['fmax']:g} in {st['steps']}"
+                   for st in cfg.stages)
     print(f"aseleaf relax: {len(atoms)} atoms ({shape}), {start}, {r['optimizer']} to fmax "
-          f"{r['fmax']:g} in at most {r['steps']} steps; {log}, trajectory {paths['leaf.traj']}",
-          file=sys.stderr, flush=True)
+          f"{r['fmax']:g} in at most {r['steps']} steps{then}; {log}, trajectory "
+          f"{paths['leaf.traj']}", file=sys.stderr, flush=True)
 
 
 def _relax_out(args) -> Path:
@@ -195,10 +201,6 @@ def _new_config(args, paths: dict[str, Path]):
     if args.config is None:
         raise InputError("give a CONFIG.toml (or --resume DIR to continue a run)")
     cfg = load_config(args.config)
-    if cfg.stages:
-        raise InputError(f"{args.config!r} has {len(cfg.stages)} [[stage]] table(s): aseleaf "
-                         "relax runs [relax] alone; run the stages with aseleaf sweep (a "
-                         "[sweep] table of one point), or drop them")
     existing = [n for n in ("leaf.traj", "summary.json", "checkpoint.npz") if paths[n].exists()]
     if existing and not args.overwrite:
         raise InputError(f"{str(paths['leaf.traj'].parent)!r} already holds "
@@ -208,29 +210,47 @@ def _new_config(args, paths: dict[str, Path]):
 
 
 def _run_relax(cfg, atoms, paths: dict[str, Path], args) -> tuple[dict, int]:
-    """Relax ``atoms`` as ``cfg`` says; (summary, exit code)."""
+    """Relax ``atoms`` as ``cfg`` says, [relax] then each [[stage]]; (summary, exit code).
+
+    Stage k ≥ 1 writes ``leaf.stageK.traj`` and ``checkpoint.stageK.npz``; on
+    ``--resume`` a finished stage resumes to its end at once and the stopped
+    one continues step for step. The summary is the last stage's, with
+    ``stage`` its number and, with stages, ``stages`` one record a stage.
+    """
     from .errors import RelaxDiverged
     from .relax import relax
 
-    r = cfg.relax
-    try:
-        result = relax(atoms, fmax=r["fmax"], steps=r["steps"], optimizer=r["optimizer"],
-                       trajectory=paths["leaf.traj"],
-                       logfile=None if args.quiet else paths["relax.log"],
-                       free_period=r["free_period"], initial=r["initial"], seed=r["seed"],
-                       noise=r["noise"], start_options=cfg.start, maxstep=r["maxstep"],
-                       traj_interval=r["traj_interval"], progress=False if args.quiet else None,
-                       checkpoint=paths["checkpoint.npz"],
-                       checkpoint_interval=r["checkpoint_interval"],
-                       checkpoint_seconds=r["checkpoint_seconds"], resume=bool(args.resume),
-                       meta={"config": _without_steps(cfg.todict())})
-    except RelaxDiverged as exc:
-        print(f"aseleaf: {exc}", file=sys.stderr)
-        return {"energy": float(atoms.get_potential_energy()), "converged": False,
-                "diverged": str(exc), "steps": int(atoms.info.get("step", 0))}, EXIT_DIVERGED
+    r, out, done = cfg.relax, paths["leaf.traj"].parent, []
+    meta = {"config": _without_steps(cfg.todict())}
+    for k, st in enumerate([r, *cfg.stages]):
+        traj, ckpt = ((paths["leaf.traj"], paths["checkpoint.npz"]) if k == 0 else
+                      (out / f"leaf.stage{k}.traj", out / f"checkpoint.stage{k}.npz"))
+        start = ({"initial": r["initial"], "seed": r["seed"], "noise": r["noise"],
+                  "start_options": cfg.start} if k == 0 else {"initial": "current"})
+        try:
+            result = relax(atoms, fmax=st["fmax"], steps=st["steps"], optimizer=st["optimizer"],
+                           trajectory=traj, logfile=None if args.quiet else paths["relax.log"],
+                           free_period=r["free_period"], maxstep=st["maxstep"],
+                           traj_interval=st["traj_interval"],
+                           progress=False if args.quiet else None, checkpoint=ckpt,
+                           checkpoint_interval=r["checkpoint_interval"],
+                           checkpoint_seconds=r["checkpoint_seconds"],
+                           resume=bool(args.resume) and (k == 0 or ckpt.exists()),
+                           meta=meta if k == 0 else {**meta, "stage": k}, **start)
+        except RelaxDiverged as exc:
+            print(f"aseleaf: {exc}", file=sys.stderr)
+            return {"energy": float(atoms.get_potential_energy()), "converged": False,
+                    "diverged": str(exc), "steps": int(atoms.info.get("step", 0)),
+                    **({"stage": k, "stages": done} if cfg.stages else {})}, EXIT_DIVERGED
+        done.append({"stage": k, "name": st.get("name"), **result.todict()})
+        if result.interrupted:
+            break
     code = (EXIT_INTERRUPTED if result.interrupted else 0 if result.converged
             else EXIT_NOT_CONVERGED)
-    return result.todict(), code
+    summary = result.todict()
+    if cfg.stages:
+        summary.update(stage=len(done) - 1, stages=done)
+    return summary, code
 
 
 def _without_steps(cfg: dict) -> dict:

@@ -13,6 +13,7 @@ starts. Sections and keys (every key optional but the metric)::
     [[stage]] further relaxations, in order, each from where the last ended:
               optimizer, fmax, steps, maxstep, traj_interval (default: [relax]'s),
               and name, under which ``aseleaf sweep`` records the state at its end
+              (``aseleaf relax`` and ``aseleaf sweep`` both run the stages)
 
 A config with stages relaxes [relax] first (stage 0), then each [[stage]]:
 FIRE to fmax 1e-3, then LBFGS to finish, then a deep LBFGS stage to 1e-4 is

@@ -200,3 +200,60 @@ def test_readme_config_block_shows_exactly_the_defaults():
     written = set(re.findall(r"^(\w+) =", block, re.M))
     assert set(DEFAULTS["sheet"]) | set(DEFAULTS["relax"]) <= written | commented
     assert commented == {"period", "maxstep", "modes"}  # None by default / start options
+
+
+STAGED = SMALL.replace("steps = 400", "steps = 60\noptimizer = \"FIRE\"") + """
+[[stage]]
+name = "shallow"
+optimizer = "LBFGS"
+steps = 40
+
+[[stage]]
+optimizer = "LBFGS"
+fmax = 1e-5
+steps = 50
+"""
+
+
+def test_relax_runs_the_stages_of_a_config_in_order(tmp_path, capsys):
+    """[relax] (FIRE), then each [[stage]] from where the last ended: what relax() called
+    three times gives; one trajectory and checkpoint a stage; the summary is the last's."""
+    import numpy as np
+
+    import aseleaf
+    from aseleaf.config import load_config
+
+    path = _write(tmp_path, STAGED)
+    out = tmp_path / "out"
+    code = main(["relax", str(path), "--out", str(out), "--quiet"])
+    o, err = capsys.readouterr()
+    assert "FIRE to fmax 0.001 in at most 60 steps, then LBFGS to 0.001 in 40, then LBFGS to " \
+           "1e-05 in 50" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert [s["stage"] for s in summary["stages"]] == [0, 1, 2] and summary["stage"] == 2
+    assert summary["stages"][1]["name"] == "shallow" and summary["config"]["stage"][1]["fmax"] \
+        == 1e-5
+    assert code == (0 if summary["converged"] else EXIT_NOT_CONVERGED)
+    assert "stage 2 of 2: steps" in o.splitlines()[-1]
+    for f in ("leaf.traj", "leaf.stage1.traj", "leaf.stage2.traj", "checkpoint.stage2.npz"):
+        assert (out / f).is_file()
+    cfg, at = load_config(path), None
+    at = cfg.build()
+    r = cfg.relax
+    aseleaf.relax(at, fmax=1e-3, steps=60, optimizer="FIRE", initial="flat", seed=r["seed"],
+                  noise=0.01, progress=False)
+    aseleaf.relax(at, fmax=1e-3, steps=40, optimizer="LBFGS", progress=False)
+    last = aseleaf.relax(at, fmax=1e-5, steps=50, optimizer="LBFGS", progress=False)
+    assert summary["energy"] == pytest.approx(last.energy, rel=1e-12)
+    assert summary["steps"] == last.steps
+    np.testing.assert_allclose(aseleaf.load(out / "leaf.stage2.traj").positions, at.positions,
+                               atol=1e-12)
+
+    # a run stopped before its last stage: --resume runs the finished stages to their end at
+    # once and the last one from the end of the one before, to the same result
+    (out / "checkpoint.stage2.npz").unlink()
+    (out / "leaf.stage2.traj").unlink()
+    assert main(["relax", "--resume", str(out), "--quiet"]) == code
+    again = json.loads((out / "summary.json").read_text())
+    assert again["energy"] == summary["energy"] and again["steps"] == summary["steps"]
+    assert [s["steps"] for s in again["stages"]] == [s["steps"] for s in summary["stages"]]

@@ -447,12 +447,6 @@ def test_bad_stages_stop_before_any_work(tmp_path, capsys, stage, words):
         assert w in err
 
 
-def test_relax_refuses_a_config_with_stages(tmp_path, capsys):
-    path = write(tmp_path, BASE + '\n[[stage]]\noptimizer = "LBFGS"\n', "staged.toml")
-    assert main(["relax", str(path), "--out", str(tmp_path / "out")]) == 2
-    assert "aseleaf relax runs [relax] alone" in capsys.readouterr().err
-
-
 def test_the_example_sweep_files_are_valid():
     """examples/long_strips.toml and examples/flower_sweep/*.toml: every point validates."""
     root = Path(__file__).parents[1] / "examples"

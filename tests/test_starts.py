@@ -117,11 +117,20 @@ def test_elastica_start_is_the_long_strips_shape():
 
 
 @pytest.mark.slow
-def test_elastica_start_of_one_long_wave_over_two_periods():
-    """n = 2, waves = 1: continuation to θf = 2π (~20 s, twice), the long_strips.py shape."""
+def test_elastica_start_of_one_long_wave_over_two_periods(monkeypatch):
+    """n = 2, waves = 1: long_strips.py's shape (continuation to θf = 2π, ~20 s). The start
+    asks for that solution (√g0 = 4/3, θf = 2π) and lays it on the lattice the same way."""
+    from aseleaf import elastica, strips
+
+    s = strips.PaperStrip(periods=2)
+    sol = strips.euler_lagrange(s, waves=1)
+    asked = []
+    monkeypatch.setattr(elastica, "solve_period", lambda *a: asked.append(a) or sol)
     at = parse_config(_paper_config(2, waves=1)).build()
-    np.testing.assert_allclose(starts.positions(at, "elastica", waves=1), _long_strip_start(2),
-                               rtol=0, atol=1e-10)
+    pos = starts.positions(at, "elastica", waves=1)
+    assert len(asked) == 1 and asked[0] == pytest.approx((4 / 3, 2 * math.pi), rel=1e-14)
+    np.testing.assert_allclose(pos, strips.el_positions(strips.sheet(s), sol, s), rtol=0,
+                               atol=1e-10)
 
 
 def test_elastica_start_scales_the_centre_line_by_sqrt_gxx_0():

@@ -7,9 +7,14 @@
     aseleaf paper NAME --out DIR [--quick] [--contact]   a figure of the paper by its label (--list)
     aseleaf export X.traj leaf.glb         mesh of a relaxed sheet (GLB, PLY, STL, OBJ)
     aseleaf plot X.traj [--out PNG]        energy and fmax against optimizer step
+    aseleaf sweep SWEEP.toml --db TARGET [--workers N] [--scheduler ADDRESS]
+                                           relax every point of a sweep on Dask into ase.db
+    aseleaf sweep-plot TARGET --x KEY --y KEY [--by KEY] [--where QUERY] [--out PNG]
+                                           mean and spread of one key against another
 
 Exit codes: 0 done (a relaxation converged); 2 bad input, in one line on
-stderr, never a traceback; 3 a run that diverged; 4 a relaxation that used
+stderr, never a traceback; 3 a run that diverged (for ``sweep``: a point
+that failed, recorded as such); 4 a relaxation that used
 its step budget without converging (its results are written, and
 ``--resume`` with more ``relax.steps`` continues it); 130 stopped by Ctrl-C
 or SIGTERM after writing its state.
@@ -83,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", help="PNG or PDF (default: beside the trajectory)")
     p.set_defaults(func=cmd_plot)
 
+    _add_sweep(sub)
+
     p = sub.add_parser("info", help="describe an aseleaf trajectory")
     p.add_argument("traj")
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -117,6 +124,8 @@ def cmd_relax(args) -> int:
     if not args.resume:
         for n in ("summary.json", "checkpoint.npz"):
             paths[n].unlink(missing_ok=True)
+        for f in out.glob("checkpoint.stage*.npz"):
+            f.unlink()
     _announce(cfg, atoms, paths, args)
     summary, code = _run_relax(cfg, atoms, paths, args)
     summary["status"] = {0: "converged", EXIT_NOT_CONVERGED: "not converged",
@@ -133,9 +142,11 @@ def cmd_relax(args) -> int:
     summary["overlaps"] = overlaps(atoms)
     summary["mesh"] = str(export(atoms, out / "leaf.glb"))
     write_json_atomic(paths["summary.json"], summary)
+    last = ([cfg.relax, *cfg.stages])[summary.get("stage", 0)]
     print(f"{summary['status']}: energy {summary['energy']:.6f} K a^3  "
-          f"fmax {summary.get('fmax', float('nan')):.2e} (target {cfg.relax['fmax']:g})  "
-          f"steps {summary.get('steps', '?')} of {cfg.relax['steps']}"
+          f"fmax {summary.get('fmax', float('nan')):.2e} (target {last['fmax']:g})  "
+          + (f"stage {summary['stage']} of {len(cfg.stages)}: " if cfg.stages else "")
+          + f"steps {summary.get('steps', '?')} of {last['steps']}"
           + (f"  wall {summary['wall_s']:.1f} s" if "wall_s" in summary else "")
           + f"  -> {paths['leaf.traj']}")
     return code
@@ -148,9 +159,11 @@ def _announce(cfg, atoms, paths: dict[str, Path], args) -> None:
         f", period {s['period']:g}" if s.get("period") is not None else "")
     start = "resumed from its checkpoint" if args.resume else f"start {r['initial']}"
     log = "no log" if args.quiet else f"log {paths['relax.log']}"
+    then = "".join(f", then {st['optimizer']} to {st['fmax']:g} in {st['steps']}"
+                   for st in cfg.stages)
     print(f"aseleaf relax: {len(atoms)} atoms ({shape}), {start}, {r['optimizer']} to fmax "
-          f"{r['fmax']:g} in at most {r['steps']} steps; {log}, trajectory {paths['leaf.traj']}",
-          file=sys.stderr, flush=True)
+          f"{r['fmax']:g} in at most {r['steps']} steps{then}; {log}, trajectory "
+          f"{paths['leaf.traj']}", file=sys.stderr, flush=True)
 
 
 def _relax_out(args) -> Path:
@@ -202,29 +215,47 @@ def _new_config(args, paths: dict[str, Path]):
 
 
 def _run_relax(cfg, atoms, paths: dict[str, Path], args) -> tuple[dict, int]:
-    """Relax ``atoms`` as ``cfg`` says; (summary, exit code)."""
+    """Relax ``atoms`` as ``cfg`` says, [relax] then each [[stage]]; (summary, exit code).
+
+    Stage k ≥ 1 writes ``leaf.stageK.traj`` and ``checkpoint.stageK.npz``; on
+    ``--resume`` a finished stage resumes to its end at once and the stopped
+    one continues step for step. The summary is the last stage's, with
+    ``stage`` its number and, with stages, ``stages`` one record a stage.
+    """
     from .errors import RelaxDiverged
     from .relax import relax
 
-    r = cfg.relax
-    try:
-        result = relax(atoms, fmax=r["fmax"], steps=r["steps"], optimizer=r["optimizer"],
-                       trajectory=paths["leaf.traj"],
-                       logfile=None if args.quiet else paths["relax.log"],
-                       free_period=r["free_period"], initial=r["initial"], seed=r["seed"],
-                       noise=r["noise"], start_options=cfg.start, maxstep=r["maxstep"],
-                       traj_interval=r["traj_interval"], progress=False if args.quiet else None,
-                       checkpoint=paths["checkpoint.npz"],
-                       checkpoint_interval=r["checkpoint_interval"],
-                       checkpoint_seconds=r["checkpoint_seconds"], resume=bool(args.resume),
-                       meta={"config": _without_steps(cfg.todict())})
-    except RelaxDiverged as exc:
-        print(f"aseleaf: {exc}", file=sys.stderr)
-        return {"energy": float(atoms.get_potential_energy()), "converged": False,
-                "diverged": str(exc), "steps": int(atoms.info.get("step", 0))}, EXIT_DIVERGED
+    r, out, done = cfg.relax, paths["leaf.traj"].parent, []
+    meta = {"config": _without_steps(cfg.todict())}
+    for k, st in enumerate([r, *cfg.stages]):
+        traj, ckpt = ((paths["leaf.traj"], paths["checkpoint.npz"]) if k == 0 else
+                      (out / f"leaf.stage{k}.traj", out / f"checkpoint.stage{k}.npz"))
+        start = ({"initial": r["initial"], "seed": r["seed"], "noise": r["noise"],
+                  "start_options": cfg.start} if k == 0 else {"initial": "current"})
+        try:
+            result = relax(atoms, fmax=st["fmax"], steps=st["steps"], optimizer=st["optimizer"],
+                           trajectory=traj, logfile=None if args.quiet else paths["relax.log"],
+                           free_period=r["free_period"], maxstep=st["maxstep"],
+                           traj_interval=st["traj_interval"],
+                           progress=False if args.quiet else None, checkpoint=ckpt,
+                           checkpoint_interval=r["checkpoint_interval"],
+                           checkpoint_seconds=r["checkpoint_seconds"],
+                           resume=bool(args.resume) and (k == 0 or ckpt.exists()),
+                           meta=meta if k == 0 else {**meta, "stage": k}, **start)
+        except RelaxDiverged as exc:
+            print(f"aseleaf: {exc}", file=sys.stderr)
+            return {"energy": float(atoms.get_potential_energy()), "converged": False,
+                    "diverged": str(exc), "steps": int(atoms.info.get("step", 0)),
+                    **({"stage": k, "stages": done} if cfg.stages else {})}, EXIT_DIVERGED
+        done.append({"stage": k, "name": st.get("name"), **result.todict()})
+        if result.interrupted:
+            break
     code = (EXIT_INTERRUPTED if result.interrupted else 0 if result.converged
             else EXIT_NOT_CONVERGED)
-    return result.todict(), code
+    summary = result.todict()
+    if cfg.stages:
+        summary.update(stage=len(done) - 1, stages=done)
+    return summary, code
 
 
 def _without_steps(cfg: dict) -> dict:
@@ -322,6 +353,73 @@ def cmd_plot(args) -> int:
     out = args.out or str(Path(args.traj).with_suffix(".png"))
     print(plots.convergence(args.traj, out))
     return 0
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="relax every point of a sweep file on Dask, into ase.db")
+    p.add_argument("config", help="TOML relax config with a [sweep] table (grid, zip)")
+    p.add_argument("--db", required=True, metavar="TARGET",
+                   help="results.db (SQLite) or postgresql://user@host:port/dbname")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or lines")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("sweep-plot", help="one key of a sweep's rows against another")
+    p.add_argument("db", metavar="TARGET", help="the --db of aseleaf sweep")
+    p.add_argument("--x", required=True, help="key on the x axis, e.g. metric_k or bound")
+    p.add_argument("--y", required=True, help="key on the y axis, e.g. ripples or energy")
+    p.add_argument("--by", help="one line per value of this key, e.g. sheet_layers")
+    p.add_argument("--where", help="ase db query selecting rows, e.g. sweep=flower_k")
+    p.add_argument("--out", help="PNG or PDF (default: beside a SQLite TARGET, or here)")
+    p.set_defaults(func=cmd_sweep_plot)
+
+
+def cmd_sweep(args) -> int:
+    """Validate every point, then run those not done yet; exit 3 if any point failed."""
+    from .sweep import load_sweep
+    from .sweep_run import run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers {args.workers}: give at least 1")
+    if args.workers is not None and args.scheduler:
+        raise InputError("--workers starts a local cluster; with --scheduler the cluster's "
+                         "own workers run the points: give one of them")
+    sweep = load_sweep(args.config)
+    print(f"aseleaf sweep {sweep.name}: {len(sweep.points)} points over "
+          f"{', '.join(sweep.keys)} -> {args.db}", file=sys.stderr, flush=True)
+    report = run_sweep(sweep, args.db, workers=args.workers, scheduler=args.scheduler,
+                       progress=False if args.quiet else None)
+    for line in report.errors:
+        print(f"aseleaf: failed: {line}", file=sys.stderr)
+    print(f"{sweep.name}: {report.total} points, {report.skipped} already done, "
+          f"{report.done} done now, {report.failed} failed, {report.wall_s:.1f} s -> {args.db}")
+    return EXIT_DIVERGED if report.failed else 0
+
+
+def cmd_sweep_plot(args) -> int:
+    from . import plots, sweep_db
+
+    db = sweep_db.connect(args.db)
+    table = sweep_db.aggregate(sweep_db.rows(db, args.where), args.x, args.y, args.by)
+    print(f"# {args.y}: mean ± sample std [min, max] over the n rows of each point")
+    for r in table:
+        print(("" if args.by is None else f"{args.by}={_short(r['by'])}  ")
+              + f"{args.x}={_short(r['x'])}  {args.y} {r['mean']:.4g} ± {r['std']:.2g} "
+              f"[{r['min']:.4g}, {r['max']:.4g}] n={r['n']}")
+    out = args.out
+    if out is None:
+        stem = "sweep" if sweep_db.is_postgres(args.db) else Path(args.db).stem
+        base = Path(".") if sweep_db.is_postgres(args.db) else Path(args.db).parent
+        out = base / f"{stem}_{args.y}_vs_{args.x}.png"
+    print(plots.sweep(table, out, x=args.x, y=args.y, by=args.by))
+    return 0
+
+
+def _short(v):
+    return f"{v:.6g}" if isinstance(v, float) else v
 
 
 def cmd_info(args) -> int:

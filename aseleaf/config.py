@@ -13,6 +13,28 @@ starts. Sections and keys (every key optional but the metric)::
     [contact] self-contact (aseleaf.contact), on when the section is there:
               radius, stiffness, exclusion, skin (each optional; defaults
               a, 1, 4a, 0.5a); an empty [contact] takes the defaults
+    [[stage]] further relaxations, in order, each from where the last ended:
+              optimizer, fmax, steps, maxstep, traj_interval (default: [relax]'s),
+              and name, under which ``aseleaf sweep`` records the state at its end
+              (``aseleaf relax`` and ``aseleaf sweep`` both run the stages)
+
+A config with stages relaxes [relax] first (stage 0), then each [[stage]]:
+FIRE to fmax 1e-3, then LBFGS to finish, then a deep LBFGS stage to 1e-4 is
+
+    [relax]
+    optimizer = "FIRE"
+    fmax = 1e-3
+    steps = 15000
+
+    [[stage]]
+    name = "shallow"          # the state at fmax 1e-3, in shallow_* keys
+    optimizer = "LBFGS"
+    steps = 5000
+
+    [[stage]]
+    optimizer = "LBFGS"
+    fmax = 1e-4
+    steps = 3000
 """
 
 from __future__ import annotations
@@ -30,7 +52,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["RunConfig", "load_config", "parse_config", "DEFAULTS"]
+__all__ = ["RunConfig", "load_config", "read_toml", "parse_config", "DEFAULTS"]
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "sheet": {"geometry": "strip", "nx": 200, "ny": 12, "layers": 2, "period": None,
@@ -39,8 +61,10 @@ DEFAULTS: dict[str, dict[str, Any]] = {
               "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
               "traj_interval": 100, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
 }
+#: the keys a [[stage]] table may set; the others are [relax]'s for every stage
+STAGE_KEYS = ("name", "optimizer", "fmax", "steps", "maxstep", "traj_interval")
 _TYPES = {
-    "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
+    "name": str, "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
     "origin": str, "a": (int, float), "K": (int, float), "optimizer": str, "fmax": (int, float),
     "steps": int, "free_period": bool, "initial": str, "seed": int, "noise": (int, float),
     "maxstep": (int, float), "traj_interval": int, "checkpoint_interval": int,
@@ -58,6 +82,8 @@ class RunConfig:
     start: dict[str, Any] = field(default_factory=dict)  # options of the relax.initial start
     source: dict[str, Any] = field(default_factory=dict)  # as written, for summary.json
     contact: dict[str, float] | None = None  # [contact], resolved; None: no self-contact
+    #: the [[stage]] tables, each with every key of STAGE_KEYS but name filled in
+    stages: list[dict[str, Any]] = field(default_factory=list)
 
     def todict(self) -> dict[str, Any]:
         out = {"sheet": self.sheet, "metric": self.metric, "relax": self.relax}
@@ -65,6 +91,8 @@ class RunConfig:
             out["start"] = self.start
         if self.contact is not None:
             out["contact"] = self.contact
+        if self.stages:
+            out["stage"] = self.stages
         return out
 
     def build(self):
@@ -79,26 +107,31 @@ class RunConfig:
 
 def load_config(path: str | Path) -> RunConfig:
     """Read and validate a TOML config file."""
+    return parse_config(read_toml(path), base=Path(path).parent)
+
+
+def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
+    """The tables of a TOML file; an :class:`InputError` naming the ``what`` file otherwise."""
     path = Path(path)
     try:
         text = path.read_text()
     except FileNotFoundError:
-        raise InputError(f"no such config file: {str(path)!r}") from None
+        raise InputError(f"no such {what} file: {str(path)!r}") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read config {str(path)!r}: {exc}") from None
+        raise InputError(f"cannot read {what} {str(path)!r}: {exc}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{str(path)!r} is not valid TOML: {exc}") from None
-    return parse_config(data, base=path.parent)
 
 
 def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
     """Validate a config dict, listing every problem in one :class:`InputError`."""
     errors: list[str] = []
-    for section in sorted(set(data) - {"sheet", "metric", "relax", "start", "contact"}):
+    for section in sorted(set(data) - {"sheet", "metric", "relax", "start", "contact",
+                                       "stage"}):
         errors.append(f"unknown section [{section}]; valid sections are [sheet], [metric], "
-                      "[relax], [start], [contact]")
+                      "[relax], [start], [contact], [[stage]]")
     merged: dict[str, dict[str, Any]] = {}
     for section, defaults in DEFAULTS.items():
         given = data.get(section, {})
@@ -122,6 +155,7 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
         if not (sheet["K"] > 0 and math.isfinite(sheet["K"])):
             errors.append(f"sheet.K = {sheet['K']!r} must be a positive number")
     errors += _relax_problems(relax)
+    stages = _stages(data.get("stage", []), relax, errors)
     if relax["free_period"] and sheet.get("period") is None:
         errors.append("relax.free_period = true needs sheet.period (an x-periodic strip)")
     metric = data.get("metric")
@@ -151,7 +185,35 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
     if isinstance(relax["initial"], str) and relax["initial"].endswith(".traj") and base:
         relax["initial"] = str((base / relax["initial"]).resolve())
     return RunConfig(sheet=sheet, metric=metric, relax=relax, start=dict(start), source=data,
-                     contact=contact)
+                     contact=contact, stages=stages)
+
+
+def _stages(given: Any, relax: dict[str, Any], errors: list[str]) -> list[dict[str, Any]]:
+    """The [[stage]] tables with [relax]'s values filled in; their problems go to ``errors``."""
+    if not isinstance(given, list) or not all(isinstance(t, dict) for t in given):
+        errors.append(f"stage must be an array of tables ([[stage]]), got {given!r}")
+        return []
+    out, names = [], set()
+    for k, table in enumerate(given, start=1):
+        where = f"stage {k}" + (f" ({table['name']!r})" if "name" in table else "")
+        for key in sorted(set(table) - set(STAGE_KEYS)):
+            errors.append(f"{where}: unknown key {key}; a [[stage]] takes "
+                          f"{', '.join(STAGE_KEYS)} (the other keys are [relax]'s)")
+        bad = [key for key in STAGE_KEYS if key in table and not _type_ok(key, table[key])]
+        errors += [f"{where}: {key} = {table[key]!r} should be {_type_name(key)}" for key in bad]
+        stage = {**{key: relax[key] for key in STAGE_KEYS if key != "name"},
+                 **{key: v for key, v in table.items() if key in STAGE_KEYS and key not in bad}}
+        name = stage.get("name")
+        if name is not None and (not name.isidentifier() or name in names):
+            errors.append(f"{where}: name {name!r} must be a new identifier (it prefixes the "
+                          "keys that record the stage, e.g. deep_energy)")
+        names.add(name)
+        checked = {**relax, **{key: v for key, v in stage.items() if key != "name"}}
+        errors += [f"{where}: {p.removeprefix('relax.')}" for p in _relax_problems(checked)
+                   if any(p.startswith(f"relax.{key} ") or p.startswith(f"relax.{key}:")
+                          for key in table)]
+        out.append(stage)
+    return out
 
 
 class _Unchecked:

@@ -8,6 +8,7 @@ Dask cluster starting its worker processes.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import os
 import shutil
@@ -246,11 +247,13 @@ def test_local_workers_run_one_numba_and_one_blas_thread(local2):
         assert w["env"] == WORKER_ENV and w["numba"] == 1 and set(w["blas"]) <= {1}
 
 
-@pytest.fixture
-def dask_cluster(tmp_path):
-    """`dask scheduler` and one `dask worker` (one thread, Numba and BLAS single-threaded)."""
+@contextlib.contextmanager
+def _dask_processes(tmp_path: Path, n_workers: int = 1):
+    """`dask scheduler` and ``n_workers`` `dask worker` processes (one thread each, Numba and
+    BLAS single-threaded, each in a session of its own); (address, worker processes)."""
     sched_file = tmp_path / "scheduler.json"
-    logs = [open(tmp_path / n, "w") for n in ("scheduler.log", "worker.log")]  # noqa: SIM115
+    logs = [open(tmp_path / f"{n}.log", "w")  # noqa: SIM115
+            for n in ("scheduler", *(f"worker{k}" for k in range(n_workers)))]
     env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
            "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     procs = [subprocess.Popen([BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
@@ -261,24 +264,34 @@ def dask_cluster(tmp_path):
             if sched_file.exists() and sched_file.stat().st_size:
                 break
             time.sleep(0.1)
-        procs.append(subprocess.Popen([BIN / "dask", "worker", "--scheduler-file", sched_file,
-                                       "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],
-                                      stdout=logs[1], stderr=subprocess.STDOUT, env=env))
+        workers = [subprocess.Popen([BIN / "dask", "worker", "--scheduler-file", sched_file,
+                                     "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],
+                                    stdout=log, stderr=subprocess.STDOUT, env=env,
+                                    start_new_session=True) for log in logs[1:]]
+        procs += workers
         import json
 
         from distributed import Client
 
         address = json.loads(sched_file.read_text())["address"]
         with Client(address, timeout="30s") as client:
-            client.wait_for_workers(1, timeout=60)
-        yield address
+            client.wait_for_workers(n_workers, timeout=60)
+        yield address, workers
     finally:
         for p in reversed(procs):
-            p.terminate()
+            if p.poll() is None:
+                p.terminate()
         for p in procs:
             p.wait(timeout=30)
         for f in logs:
             f.close()
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """`dask scheduler` and one `dask worker`; the scheduler's address."""
+    with _dask_processes(tmp_path) as (address, _):
+        yield address
 
 
 def test_sweep_sent_to_a_running_scheduler(tmp_path, dask_cluster, capsys):
@@ -346,6 +359,34 @@ def test_resume_after_the_client_is_killed(tmp_path, capsys, local2):
     assert all(r.status == "done" for r in rows)
     print(f"\nkill/resume: 8 points; {at_kill} rows when the client was killed at "
           f"{t_kill:.1f} s; the rerun ran {8 - at_kill}; 8 rows, 8 points")
+
+
+@pytest.mark.slow
+def test_a_killed_worker_loses_only_its_point_in_flight(tmp_path):
+    """SIGKILL one of two `dask worker` processes once a row is in: the scheduler gives its
+    point to the other worker, and the sweep ends with every point done once."""
+    path = write(tmp_path, BASE + '\n[sweep]\ngrid = { "metric.R" = [20.0, 25.0, 30.0, 35.0], '
+                 '"relax.seed" = [0, 1] }\n', steps=150)
+    db = tmp_path / "results.db"
+    with _dask_processes(tmp_path, n_workers=2) as (address, workers):
+        sweep = subprocess.Popen([BIN / "aseleaf", "sweep", path, "--db", db, "--scheduler",
+                                  address, "--quiet"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < 120 and sweep.poll() is None:
+            if db.exists() and len(_rows(str(db))) >= 1:
+                break
+            time.sleep(0.2)
+        assert sweep.poll() is None, "the sweep ended before a worker could be killed"
+        os.killpg(workers[0].pid, signal.SIGKILL)  # the worker and its nanny
+        at_kill = len(_rows(str(db)))
+        out, err = sweep.communicate(timeout=300)
+    assert sweep.returncode == 0, err
+    assert "8 points, 0 already done, 8 done now, 0 failed" in out
+    rows = _rows(str(db))
+    assert len(rows) == 8 and len({r.point for r in rows}) == 8
+    assert all(r.status == "done" for r in rows)
+    print(f"\nworker killed with {at_kill} of 8 rows in; the sweep ended with 8 rows, 8 points")
 
 
 def test_a_cylinder_point_measures_its_rim():

@@ -1,0 +1,86 @@
+"""Fig. `Membrane_setup` with and without self-contact: energy, overlaps, generations.
+
+    python examples/contact_generations.py WITHOUT.traj WITH.traj [--labels A B]
+                                           [--png PATH] [--csv PATH]
+
+Each argument is a relaxed Fig. `Membrane_setup` sheet (a trajectory's last
+frame, e.g. ``aseleaf paper Membrane_setup --out DIR`` and ``... --contact
+--start ramp --out DIR2`` write ``DIR/Membrane_setup.traj``). For each it
+prints the energy split into Eq. `energy2` and the contact term
+(:func:`aseleaf.mesh.contact_report`), the overlapping atoms and crossing
+folds, and the height's mode amplitudes against material y (the mid-surface
+rows' Fourier amplitudes, modes per period); the CSV holds one row per
+(sheet, row y) with the amplitudes of modes 1–8, the PNG the amplitudes of
+the two generations' modes (2 and 6) against y for both sheets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import numpy as np
+
+import aseleaf
+from aseleaf import mesh
+
+HERE = Path(__file__).resolve().parent
+MODES = range(1, 9)
+
+
+def amplitudes(atoms) -> tuple[np.ndarray, np.ndarray]:
+    """(y_j, amplitude_jm): mid-surface row heights' Fourier amplitudes, modes 0… per period."""
+    nx, ny, _, _, _ = mesh.grid_shape(atoms)
+    y_j = mesh.vertices(atoms, material=True)[:, 1].reshape(ny, nx + 1)[:, 0]
+    z_ji = mesh.vertices(atoms)[:, 2].reshape(ny, nx + 1)[:, :nx]
+    z_ji = z_ji - z_ji.mean(axis=1, keepdims=True)
+    return y_j, np.abs(np.fft.rfft(z_ji, axis=1)) * 2 / nx
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("trajectories", nargs=2, type=Path, help="without contact, with contact")
+    p.add_argument("--labels", nargs=2, default=["without contact", "with contact"])
+    p.add_argument("--png", type=Path, default=HERE / "output" / "contact_generations.png")
+    p.add_argument("--csv", type=Path, default=HERE / "output" / "contact_generations.csv")
+    a = p.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True, constrained_layout=True)
+    rows = []
+    for path, label, style in zip(a.trajectories, a.labels, ("-", "--"), strict=True):
+        atoms = aseleaf.load(path)
+        report = mesh.contact_report(atoms)
+        y_j, amp_jm = amplitudes(atoms)
+        print(f"{label}: E = {atoms.get_potential_energy():.4f} (Eq. energy2 "
+              f"{report['energy_energy2']:.4f} + contact {report['energy_contact']:.4f}), "
+              f"{report['overlaps']} overlapping atoms, {report['self_intersections_far']} far "
+              f"crossings; step {atoms.info.get('step')}")
+        print("   y / a   " + "".join(f"  m={m:<4d}" for m in MODES))
+        for j in range(0, len(y_j), max(1, len(y_j) // 8)):
+            print(f"  {y_j[j]:6.1f}   " + "".join(f"{amp_jm[j, m]:7.2f}" for m in MODES))
+        rows += [{"sheet": label, "y": float(y_j[j]),
+                  **{f"m{m}": float(amp_jm[j, m]) for m in MODES}} for j in range(len(y_j))]
+        for ax, m in zip(axes, (2, 6), strict=True):
+            ax.semilogy(y_j, amp_jm[:, m], style, label=label)
+            ax.set_title(f"mode {m} (waves per period)")
+            ax.set_xlabel("material y / a")
+    axes[0].set_ylabel("height amplitude / a")
+    axes[0].legend()
+    fig.suptitle("Fig. Membrane_setup: the two generations with and without self-contact")
+    a.png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(a.png, dpi=120)
+    with open(a.csv, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    print(f"-> {a.png}, {a.csv}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -28,6 +28,8 @@ calculator call:
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from ase.optimize.optimize import DEFAULT_MAX_STEPS, OptimizableAtoms, Optimizer
 from ase.utils.abc import Optimizable
@@ -107,7 +109,9 @@ class OneCallOptimizer(Optimizer):
         return float(opt.get_value())
 
     def log(self, gradient) -> None:
-        if self.logfile is not None:  # ASE's log computes fmax and E even without a file
+        """ASE's log line, skipped without a log (ASE computes fmax and E even for os.devnull)."""
+        logfile = self.logfile
+        if logfile is not None and getattr(logfile, "name", None) != os.devnull:
             Optimizer.log(self, gradient)
 
 

@@ -160,10 +160,36 @@ def test_default_against_scipy_lbfgsb(benchmark):
     print("\n".join(_verdict(r, base) for r in runs))
 
 
-def step_split(names=("LeafLBFGS", "LBFGSB", "FIRE"), steps: int = 30):
-    """(calculator, optimizer) ms per step on the Fig. 1 sheet, for each optimizer."""
-    from test_bench_calculator import optimizer_step_split
+def optimizer_step_split(at, name: str, steps: int = 30) -> tuple[float, float]:
+    """(calculator, rest of the step) seconds per step of optimizer ``name`` on ``at``.
 
+    The calculator's ``calculate`` is wrapped to add up its own time; the rest
+    of the step (the optimizer's arithmetic, ASE's state checks and copies) is
+    the wall time of ``run`` minus that.
+    """
+    from aseleaf.optimizers import make_optimizer
+
+    calc, spent = at.calc, [0.0]
+    inner = calc.calculate
+
+    def timed(*args, **kw):
+        t0 = time.perf_counter()
+        inner(*args, **kw)
+        spent[0] += time.perf_counter() - t0
+
+    calc.calculate = timed
+    opt = make_optimizer(name, at, len(at))
+    opt.run(fmax=1e-12, steps=5)  # past the first steps' set-up
+    spent[0], n0 = 0.0, opt.nsteps
+    t0 = time.perf_counter()
+    opt.run(fmax=1e-12, steps=steps)
+    wall, n = time.perf_counter() - t0, opt.nsteps - n0
+    calc.calculate = inner
+    return spent[0] / n, (wall - spent[0]) / n
+
+
+def step_split(names=("LeafLBFGS", "LBFGSB", "FIRE"), steps: int = 30):
+    """(calculator, optimizer) s per step on the Fig. 1 sheet, for each optimizer."""
     out = {}
     for name in names:
         at = aseleaf.strip(600, 60, "0.7*exp(-y/12) + 0.3*exp(-y/36)", period=49.0,
@@ -176,7 +202,6 @@ def step_split(names=("LeafLBFGS", "LBFGSB", "FIRE"), steps: int = 30):
 if __name__ == "__main__":
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores shared); config {CONFIG.name}")
     if "--split" in sys.argv:
-        sys.path.insert(0, str(Path(__file__).parent))
         for name, (c, o) in step_split().items():
             print(f"{name:>10} step on Fig. 1 (72,000 atoms): calculator {c * 1e3:.2f} ms + "
                   f"optimizer {o * 1e3:.2f} ms (optimizer/calculator = {o / c:.2f})")

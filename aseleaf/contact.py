@@ -501,23 +501,31 @@ def _gap2(box, A, B, shift):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _rest_bound2(rest, A, B, mode, n, L):  # pragma: no cover - numba
-    """An upper bound on D² = Δ·ḡ·Δ over the atom pairs of blocks A and B (B at image n).
+def _box_rest_bound2(x0, x1, y0, y1, z0, z1, gxx, gxy, gyy, rest, B, mode, n,
+                     L):  # pragma: no cover - numba
+    """An upper bound on D² = Δ·ḡ·Δ from the material box [x0, x1]×[y0, y1]×[z0, z1], whose
+    metric is bounded by (gxx, |gxy|, gyy), to block B (at image n).
 
     A cylinder takes the least over the images −1, 0, 1 (the atoms' nearest
     material image is no farther than any one of them).
     """
-    dy = max(abs(rest[B, 3] - rest[A, 2]), abs(rest[B, 2] - rest[A, 3]))
-    dz = max(abs(rest[B, 5] - rest[A, 4]), abs(rest[B, 4] - rest[A, 5]))
-    gxx, gxy = max(rest[A, 6], rest[B, 6]), max(rest[A, 7], rest[B, 7])
-    gyy = max(rest[A, 8], rest[B, 8])
+    dy = max(abs(rest[B, 3] - y0), abs(rest[B, 2] - y1))
+    dz = max(abs(rest[B, 5] - z0), abs(rest[B, 4] - z1))
+    gxx, gxy, gyy = max(gxx, rest[B, 6]), max(gxy, rest[B, 7]), max(gyy, rest[B, 8])
     best = np.inf
     for m in range(-1, 2):
         if (mode == CLOSED) or m == 0:
             shift = (n if mode == CELL else m) * L
-            dx = max(abs(rest[B, 1] + shift - rest[A, 0]), abs(rest[B, 0] + shift - rest[A, 1]))
+            dx = max(abs(rest[B, 1] + shift - x0), abs(rest[B, 0] + shift - x1))
             best = min(best, gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz)
     return best
+
+
+@njit(cache=True)
+def _rest_bound2(rest, A, B, mode, n, L):  # pragma: no cover - numba
+    """:func:`_box_rest_bound2` over the atom pairs of blocks A and B (B at image n)."""
+    return _box_rest_bound2(rest[A, 0], rest[A, 1], rest[A, 2], rest[A, 3], rest[A, 4],
+                            rest[A, 5], rest[A, 6], rest[A, 7], rest[A, 8], rest, B, mode, n, L)
 
 
 @njit(cache=True)
@@ -632,18 +640,9 @@ def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, la
 
 @njit(cache=True)
 def _atom_rest_bound2(X, g, i, rest, B, mode, n, L):  # pragma: no cover - numba
-    """:func:`_rest_bound2` between the atom in row i of X, g and block B."""
-    dy = max(abs(rest[B, 3] - X[i, 1]), abs(rest[B, 2] - X[i, 1]))
-    dz = max(abs(rest[B, 5] - X[i, 2]), abs(rest[B, 4] - X[i, 2]))
-    gxx, gxy = max(g[i, 0], rest[B, 6]), max(abs(g[i, 1]), rest[B, 7])
-    gyy = max(g[i, 2], rest[B, 8])
-    best = np.inf
-    for m in range(-1, 2):
-        if (mode == CLOSED) or m == 0:
-            shift = (n if mode == CELL else m) * L
-            dx = max(abs(rest[B, 1] + shift - X[i, 0]), abs(rest[B, 0] + shift - X[i, 0]))
-            best = min(best, gxx * dx * dx + 2.0 * gxy * dx * dy + gyy * dy * dy + dz * dz)
-    return best
+    """:func:`_box_rest_bound2` between the atom in row i of X, g and block B."""
+    return _box_rest_bound2(X[i, 0], X[i, 0], X[i, 1], X[i, 1], X[i, 2], X[i, 2], g[i, 0],
+                            abs(g[i, 1]), g[i, 2], rest, B, mode, n, L)
 
 
 @njit(cache=True)

@@ -87,24 +87,3 @@ def test_state_round_trips_through_the_checkpoint_capture(cls):
     np.testing.assert_array_equal(a.positions, b.positions)
 
 
-@pytest.mark.parametrize("optimizer, free_period", [
-    ("LeafLBFGS", False),
-    ("LeafLBFGS", True),
-    pytest.param("LBFGSB", False, marks=pytest.mark.slow),
-])
-def test_resumed_run_follows_the_uninterrupted_one(tmp_path, optimizer, free_period):
-    kw = dict(fmax=1e-9, optimizer=optimizer, free_period=free_period, progress=False,
-              traj_interval=10, handle_signals=False)
-    ref = _strip()
-    r_ref = aseleaf.relax(ref, steps=240, **kw)
-    ck, traj = tmp_path / "ck.npz", tmp_path / "leaf.traj"
-    first = _strip()
-    aseleaf.relax(first, steps=130, checkpoint=ck, checkpoint_interval=50, trajectory=traj, **kw)
-    again = _strip()
-    r = aseleaf.relax(again, steps=240, checkpoint=ck, resume=True, trajectory=traj, **kw)
-    assert r.steps == r_ref.steps == 240 and r.initial == "resumed"
-    np.testing.assert_allclose(again.positions, ref.positions, rtol=0, atol=1e-10)
-    assert r.energy == pytest.approx(r_ref.energy, rel=1e-10)
-    steps = [f.info["step"] for f in read(traj, ":")]
-    assert steps == sorted(set(steps)) and steps[0] == 0 and steps[-1] == 240
-    assert np.all(np.diff(steps) == 10)

@@ -23,6 +23,9 @@ def _strip():
 
 
 @pytest.mark.parametrize("optimizer, free_period", [
+    ("LeafLBFGS", False),
+    ("LeafLBFGS", True),
+    pytest.param("LBFGSB", False, marks=pytest.mark.slow),
     ("FIRE", False),
     pytest.param("LBFGS", False, marks=pytest.mark.slow),
     pytest.param("FIRE2", False, marks=pytest.mark.slow),

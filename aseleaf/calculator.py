@@ -260,10 +260,10 @@ def _same(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     """ASE's ``equal(a, b, atol=tol)``: same shape, each element equal or within tol."""
     if a.shape != b.shape:
         return False
+    if a.dtype == b.dtype == np.float64 and a.flags.c_contiguous and b.flags.c_contiguous:
+        return bool(_kernels.close(a.reshape(-1), b.reshape(-1), tol))  # one pass, no temporary
     if np.array_equal(a, b):
         return True
-    if a.dtype == b.dtype == np.float64 and a.flags.c_contiguous and b.flags.c_contiguous:
-        return bool(_kernels.close(a.reshape(-1), b.reshape(-1), tol))
     return bool(np.allclose(a, b, rtol=0, atol=tol))
 
 

@@ -18,6 +18,8 @@ taper      cylinders, √g_xx(y)           the surface of revolution nearest the
 waves      x-periodic strips             every row at its rest length, folded in waves
 elastica   x-periodic strips, √g_xx      Eq. `VAR4`'s Euler–Lagrange solution (Sec. XI),
            linear in y                   e.g. one long wave over a long strip
+refine     x-periodic strips             a relaxed strip 1/f the size (``coarse=``)
+                                         scaled up f times: coarse to fine
 =========  ============================  =============================================
 
 Seeded noise: ``noise`` is an amplitude in units of a, drawn from
@@ -39,11 +41,12 @@ import numpy as np
 from ase import Atoms
 
 from .errors import InputError
-from .lattice import Lattice, SheetSpec, row_rest_lengths
+from . import _kernels
+from .lattice import Lattice, SheetSpec, material_positions, row_rest_lengths
 from .metric import Metric, from_dict, y_profile
 
 __all__ = ["Start", "STARTS", "names", "positions", "problems",
-           "flat", "analytic", "taper", "waves", "elastica", "taper_profile"]
+           "flat", "analytic", "taper", "waves", "elastica", "refine", "taper_profile"]
 
 
 @dataclass(frozen=True)
@@ -369,6 +372,92 @@ def elastica(atoms: Atoms, *, waves: int | None = None) -> np.ndarray:
     return frame_positions(X, R, lambda th: sol.frame(th, R))
 
 
+def _row_interpolator(spec: SheetSpec, pos_krc3: np.ndarray, cellx: float):
+    """f(x, y) → mid-surface point and each layer's offset from it, linear in the rows.
+
+    ``pos_krc3`` are the strip's positions unwrapped along its rows; x, y are
+    material coordinates of its mid-surface. Along a row the interpolation is
+    linear in material x (column c at (c + (r mod 2)/2)·a, the next period
+    one cell vector on); between rows linear in y, extrapolated past the
+    first and last rows, so a linear field is reproduced exactly.
+    """
+    nx, ny, a = spec.nx, spec.ny, spec.a
+    mid_rc3 = pos_krc3.mean(axis=0)
+    fields = [(mid_rc3, 1.0)] + [(p_rc3 - mid_rc3, 0.0) for p_rc3 in pos_krc3]
+    y_r = material_positions(spec)[0].reshape(spec.layers, ny, nx, 3)[:, :, 0, 1].mean(axis=0)
+    wrap_3 = np.array([cellx, 0.0, 0.0])
+
+    def along(field_rc3, r_p, x_p, shift):
+        cc = x_p / a - 0.5 * (r_p % 2)
+        w = np.floor(cc / nx)
+        cc = cc - w * nx
+        c0 = np.minimum(np.floor(cc).astype(np.int64), nx - 1)
+        t = (cc - c0)[:, None]
+        c1 = (c0 + 1) % nx
+        right = field_rc3[r_p, c1] + (shift * (c1 == 0))[:, None] * wrap_3
+        return (1 - t) * field_rc3[r_p, c0] + t * right + (shift * w)[:, None] * wrap_3
+
+    def at(x_p, y_p):
+        rr = (y_p - y_r[0]) / (y_r[1] - y_r[0]) if ny > 1 else np.zeros_like(y_p)
+        r0 = np.clip(np.floor(rr).astype(np.int64), 0, max(ny - 2, 0))
+        r1 = np.minimum(r0 + 1, ny - 1)
+        t = (rr - r0)[:, None]
+        out = []
+        for field, shift in fields:
+            f0, f1 = along(field, r0, x_p, shift), along(field, r1, x_p, shift)
+            out.append((1 - t) * f0 + t * f1)
+        return out
+
+    return at
+
+
+def refine(atoms: Atoms, *, coarse: Atoms | str | None = None) -> np.ndarray:
+    """A strip f times larger than a relaxed one, started on its shape scaled up by f.
+
+    ``coarse`` (Atoms from :func:`aseleaf.strip` or :func:`aseleaf.load`, or
+    a trajectory's path) is an x-periodic strip with the same layers and
+    nx, ny both 1/f of this sheet's. Its mid-surface is interpolated at
+    material (x/f, y/f) and scaled by f (x by λ/λ_coarse, so the period
+    fits), and each layer is laid at its offset from the mid-surface, unscaled. For a
+    metric whose lengths scale with the sheet (decay lengths × f), the
+    coarse sheet's stretching and bending are carried over: this is the
+    coarse-to-fine start for a sheet too large to relax from scratch.
+    """
+    if coarse is None:
+        raise InputError("the 'refine' start needs coarse=: a relaxed x-periodic strip "
+                         "(Atoms or a trajectory path) 1/f the size of this one")
+    if not isinstance(coarse, Atoms):
+        from .sheet import load
+
+        coarse = load(coarse)
+    lat, clat = _lattice(atoms), _lattice(coarse)
+    spec, cs = lat.spec, clat.spec
+    f = spec.nx / cs.nx
+    bad = [why for ok, why in (
+        (spec.geometry == cs.geometry == "strip" and atoms.pbc[0] and coarse.pbc[0],
+         "both sheets must be x-periodic strips"),
+        (spec.layers == cs.layers, f"layers differ ({cs.layers} coarse, {spec.layers} here)"),
+        (f >= 1 and abs(spec.ny / cs.ny - f) < 1e-12 and spec.a == cs.a,
+         f"this sheet ({spec.nx} × {spec.ny}) must be f ≥ 1 times the coarse one "
+         f"({cs.nx} × {cs.ny}) in nx and ny alike"),
+        (spec.origin == cs.origin, f"origins differ ({cs.origin!r}, {spec.origin!r})"))
+        if not ok]
+    if bad:
+        raise InputError("cannot refine: " + "; ".join(bad))
+    cellx = float(coarse.cell[0, 0])
+    pos = np.empty((len(coarse), 3))
+    _kernels.unwrap(np.ascontiguousarray(coarse.positions, dtype=float), np.asarray(
+        coarse.cell[0], dtype=float), cs.nx, cs.ny, cs.layers, pos)
+    at = _row_interpolator(cs, pos.reshape(cs.layers, cs.ny, cs.nx, 3), cellx)
+    X_krc3 = lat.material_i3.reshape(spec.layers, spec.ny, spec.nx, 3)
+    x_p = X_krc3[0, :, :, 0].reshape(-1)
+    y_p = X_krc3[:, :, :, 1].mean(axis=0).reshape(-1)
+    mid_p3, *offset_kp3 = at(x_p / f, y_p / f)
+    mid_p3 *= f
+    mid_p3[:, 0] *= float(atoms.cell[0, 0]) / (f * cellx)
+    return (mid_p3[None] + np.stack(offset_kp3)).reshape(-1, 3)
+
+
 STARTS: dict[str, Start] = {s.name: s for s in (
     Start("flat", flat, None, False, False, "flat, z-noise (a cylinder rolled at R∞)"),
     Start("analytic", analytic, "strip", True, True, "Eq. vectors of Sec. VIII"),
@@ -376,6 +465,7 @@ STARTS: dict[str, Start] = {s.name: s for s in (
     Start("waves", waves, "strip", True, False, "rows at rest length, folded in waves"),
     Start("elastica", elastica, "strip", True, True, "Euler-Lagrange solution of Eq. VAR4",
           check=_elastica_problems),
+    Start("refine", refine, "strip", True, False, "a relaxed strip 1/f the size, scaled up"),
 )}
 
 

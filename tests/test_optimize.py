@@ -87,3 +87,61 @@ def test_state_round_trips_through_the_checkpoint_capture(cls):
     np.testing.assert_array_equal(a.positions, b.positions)
 
 
+
+
+def _two_loop_reference(g, pairs):
+    """−H g by the textbook two-loop recursion (Nocedal & Wright, Alg. 7.4), H₀ = γ I."""
+    q, alphas = g.copy(), []
+    for s, y in reversed(pairs):
+        a = (s @ q) / (s @ y)
+        alphas.append(a)
+        q -= a * y
+    s, y = pairs[-1]
+    r = (s @ y) / (y @ y) * q
+    for (s, y), a in zip(pairs, reversed(alphas)):
+        r += (a - (y @ r) / (s @ y)) * s
+    return -r
+
+
+@pytest.mark.parametrize("k, m, head", [(1, 4, 1), (3, 4, 0), (4, 4, 2), (10, 10, 7)])
+def test_compact_direction_is_the_two_loop_direction(k, m, head):
+    from aseleaf.optimize import _combine, _history_dots, compact_weights
+
+    rng = np.random.default_rng(k)
+    n = 3 * 517  # not a multiple of the block: the last block is partial
+    a_nn = rng.standard_normal((n, n)) / np.sqrt(n)
+    a_nn = a_nn @ a_nn.T + 0.1 * np.eye(n)           # SPD: every pair has s·y > 0
+    s_mn, y_mn = np.zeros((m, n)), np.zeros((m, n))
+    slots = (head - k + np.arange(k)) % m             # a ring, oldest to newest
+    for c in slots:
+        s_mn[c] = rng.standard_normal(n)
+        y_mn[c] = a_nn @ s_mn[c]
+    g = rng.standard_normal(n)
+    dots = np.zeros((4, k))
+    _history_dots(g, s_mn, y_mn, slots, slots[-1], *dots)
+    np.testing.assert_allclose(dots[0], s_mn[slots] @ g, rtol=1e-12)
+    np.testing.assert_allclose(dots[3], y_mn[slots] @ y_mn[slots[-1]], rtol=1e-12)
+    sy = s_mn[slots] @ y_mn[slots].T
+    yy = y_mn[slots] @ y_mn[slots].T
+    ws, wy, gamma = compact_weights(sy, yy, dots[0], dots[1])
+    x0, d, x = rng.standard_normal(n), np.zeros(n), np.zeros(n)
+    dg, big = _combine(g, s_mn, y_mn, slots, ws, wy, gamma, x0, d, x)
+    ref = _two_loop_reference(g, [(s_mn[c], y_mn[c]) for c in slots])
+    np.testing.assert_allclose(d, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+    np.testing.assert_allclose(x, x0 + ref, rtol=1e-9, atol=1e-12)
+    assert dg == pytest.approx(ref @ g, rel=1e-9) and dg < 0
+    assert big == pytest.approx((ref.reshape(-1, 3) ** 2).sum(axis=1).max(), rel=1e-9)
+
+
+@pytest.mark.parametrize("history", ["float32", "float64"])
+def test_history_precision_reaches_the_same_minimum(history):
+    at = _strip()
+    opt = LeafLBFGS(at, logfile=None, history=history)
+    assert opt.s.dtype == np.dtype(history)
+    assert opt.run(fmax=1e-6, steps=1500)
+    assert at.get_potential_energy() == pytest.approx(2.0504633, abs=1e-6)
+
+
+def test_bad_history_dtype_is_refused():
+    with pytest.raises(ValueError, match="history must be 'float32' or 'float64', not 'float16'"):
+        LeafLBFGS(_strip(), logfile=None, history="float16")

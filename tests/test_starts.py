@@ -15,7 +15,7 @@ PAPER_R = 200 / math.pi
 
 
 def test_every_start_is_documented_and_lists_its_options():
-    assert list(starts.STARTS) == ["flat", "analytic", "taper", "waves", "elastica"]
+    assert list(starts.STARTS) == ["flat", "analytic", "taper", "waves", "elastica", "refine"]
     for s in starts.STARTS.values():
         assert s.function.__doc__ and s.summary
         assert all(k.isidentifier() for k in s.options)
@@ -200,3 +200,75 @@ def test_config_refuses_start_options_without_a_named_start():
     data["relax"]["initial"] = "old.traj"
     with pytest.raises(InputError, match="takes none"):
         parse_config(data)
+
+
+def _edge_strip(nx, ny, ell, period, layers=2):
+    return aseleaf.strip(nx, ny, f"0.7*exp(-y/{ell}) + 0.3*exp(-y/{3 * ell})", period=period,
+                         origin="edge", layers=layers)
+
+
+def _smooth(X_i3, lam, L, ell=5.0):
+    """A smooth bent shape of material points: waves decaying in y, the layers along z."""
+    q = 2 * np.pi * X_i3[:, 0] / L
+    return np.column_stack([X_i3[:, 0] * lam / L + 0.3 * np.sin(q),
+                            X_i3[:, 1] + 0.2 * np.cos(q),
+                            1.5 * np.sin(q) * np.exp(-X_i3[:, 1] / ell) + X_i3[:, 2]])
+
+
+@pytest.mark.parametrize("layers", [2, 3])
+def test_refine_of_the_flat_coarse_strip_is_the_flat_strip(layers):
+    coarse = _edge_strip(40, 8, 3.0, 20.0, layers)
+    fine = _edge_strip(80, 16, 6.0, 41.0, layers)
+    np.testing.assert_allclose(starts.positions(fine, "refine", coarse=coarse),
+                               starts.positions(fine, "flat", noise=0), rtol=0, atol=1e-12)
+
+
+def test_refine_by_one_gives_the_coarse_sheet_back():
+    sheet = _edge_strip(30, 6, 3.0, 20.0)
+    sheet.positions = _smooth(sheet.calc.lattice.material_i3, 20.0, 30)
+    np.testing.assert_allclose(starts.refine(sheet, coarse=sheet), sheet.positions, atol=1e-12)
+
+
+@pytest.mark.parametrize("nx, ny", [(40, 8), (80, 16)])
+def test_refine_scales_a_smooth_shape_up_to_second_order_interpolation(nx, ny):
+    coarse = _edge_strip(nx, ny, 3.0, 20.0)
+    ell = 5.0 * nx / 40                        # the shape's scales grow with the sheet
+    coarse.positions = _smooth(coarse.calc.lattice.material_i3, 20.0, nx, ell)
+    f, lam = 2, 41.0
+    fine = _edge_strip(f * nx, f * ny, 6.0, lam)
+    mid = starts.refine(fine, coarse=coarse).reshape(2, f * ny, f * nx, 3).mean(axis=0)
+    X = fine.calc.lattice.material_i3.reshape(2, f * ny, f * nx, 3).mean(axis=0).reshape(-1, 3)
+    want = f * _smooth(X / f, 20.0, nx, ell)
+    want[:, 0] *= lam / (f * 20.0)
+    err = np.abs(mid.reshape(-1, 3) - want).max()
+    # linear interpolation: error ∝ (a/wavelength)², about 0.013 at nx = 40, 4× less at 80
+    assert err < 0.02 * (40 / nx) ** 2
+
+
+def test_refine_does_not_care_which_periodic_image_an_atom_is_in(tmp_path):
+    coarse = _edge_strip(40, 8, 3.0, 20.0)
+    coarse.positions = _smooth(coarse.calc.lattice.material_i3, 20.0, 40)
+    fine = _edge_strip(80, 16, 6.0, 41.0)
+    ref = starts.refine(fine, coarse=coarse)
+    coarse.positions[::3, 0] += 20.0          # every third atom one period on
+    dx = starts.refine(fine, coarse=coarse) - ref
+    np.testing.assert_allclose(dx[:, 1:], 0, atol=1e-12)
+    np.testing.assert_allclose(dx[:, 0] - 41.0 * np.round(dx[:, 0] / 41.0), 0, atol=1e-11)
+    path = tmp_path / "coarse.traj"
+    aseleaf.relax(coarse, steps=1, trajectory=path, progress=False, handle_signals=False)
+    assert starts.refine(fine, coarse=str(path)).shape == ref.shape
+
+
+@pytest.mark.parametrize("fine, match", [
+    (lambda: _edge_strip(80, 12, 6.0, 41.0), r"must be f ≥ 1 times the coarse one \(40 × 8\)"),
+    (lambda: _edge_strip(80, 16, 6.0, 41.0, layers=3), r"layers differ \(2 coarse, 3 here\)"),
+    (lambda: aseleaf.strip(80, 16, "1", origin="edge"), "x-periodic strips"),
+])
+def test_refine_refuses_sheets_it_cannot_map(fine, match):
+    with pytest.raises(InputError, match=match):
+        starts.refine(fine(), coarse=_edge_strip(40, 8, 3.0, 20.0))
+
+
+def test_refine_needs_a_coarse_sheet():
+    with pytest.raises(InputError, match="needs coarse="):
+        starts.positions(_edge_strip(80, 16, 6.0, 41.0), "refine")

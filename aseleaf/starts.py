@@ -40,8 +40,8 @@ from typing import Any
 import numpy as np
 from ase import Atoms
 
-from .errors import InputError
 from . import _kernels
+from .errors import InputError
 from .lattice import Lattice, SheetSpec, material_positions, row_rest_lengths
 from .metric import Metric, from_dict, y_profile
 

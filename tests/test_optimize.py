@@ -98,7 +98,7 @@ def _two_loop_reference(g, pairs):
         q -= a * y
     s, y = pairs[-1]
     r = (s @ y) / (y @ y) * q
-    for (s, y), a in zip(pairs, reversed(alphas)):
+    for (s, y), a in zip(pairs, reversed(alphas), strict=True):
         r += (a - (y @ r) / (s @ y)) * s
     return -r
 

@@ -51,7 +51,8 @@ from .errors import InputError
 if TYPE_CHECKING:
     import trimesh
 
-__all__ = ["FORMATS", "grid_shape", "faces", "boundary_edges", "vertices", "vertex_values",
+__all__ = ["FORMATS", "grid_shape", "height_modes", "faces", "boundary_edges", "vertices",
+           "vertex_values",
            "atom_values", "colors", "color_range", "surface", "export", "self_intersections",
            "rest_distances", "contact_report"]
 
@@ -144,6 +145,21 @@ def vertices(atoms: Atoms, layer: int | None = None, material: bool = False) -> 
     if unrolled:  # column nx: column 0 one period on
         pos_ji3 = np.concatenate([pos_ji3, pos_ji3[:, :1] + shift_3], axis=1)
     return pos_ji3.reshape(-1, 3)
+
+
+def height_modes(atoms: Atoms) -> tuple[np.ndarray, np.ndarray]:
+    """(y_j, amplitude_jm): Fourier amplitudes of the mid-surface rows' heights z.
+
+    Row j of the mid-surface (material y_j) has heights z_ji along its nx
+    columns; amplitude_jm is |rfft(z − mean)|·2/nx, so mode m is m waves per
+    period and a pure A cos(2πmx/λ) gives A. The generations of Fig.
+    `Membrane_setup` are these amplitudes against y.
+    """
+    nx, ny, _, _, _ = grid_shape(atoms)
+    y_j = vertices(atoms, material=True)[:, 1].reshape(ny, nx + 1)[:, 0]
+    z_ji = vertices(atoms)[:, 2].reshape(ny, nx + 1)[:, :nx]
+    z_ji = z_ji - z_ji.mean(axis=1, keepdims=True)
+    return y_j, np.abs(np.fft.rfft(z_ji, axis=1)) * 2 / nx
 
 
 def atom_values(atoms: Atoms, color_by: str | np.ndarray = "energy") -> np.ndarray:

@@ -43,7 +43,7 @@ OPTIMIZERS: dict[str, OptimizerEntry] = {
     "BFGS": OptimizerEntry("ase.optimize", "BFGS", max_atoms=BFGS_MAX_ATOMS),
     # SciPy's L-BFGS-B driven from ASE's step loop (aseleaf.optimize)
     "LBFGSB": OptimizerEntry("aseleaf.optimize", "LBFGSB"),
-    # L-BFGS, two-loop recursion on preallocated history in Numba (aseleaf.optimize)
+    # L-BFGS in compact form on a preallocated float32 history, in Numba (aseleaf.optimize)
     "LeafLBFGS": OptimizerEntry("aseleaf.optimize", "LeafLBFGS"),
 }
 

@@ -20,8 +20,6 @@ import argparse
 import csv
 from pathlib import Path
 
-import numpy as np
-
 import aseleaf
 from aseleaf import mesh
 
@@ -29,13 +27,7 @@ HERE = Path(__file__).resolve().parent
 MODES = range(1, 9)
 
 
-def amplitudes(atoms) -> tuple[np.ndarray, np.ndarray]:
-    """(y_j, amplitude_jm): mid-surface row heights' Fourier amplitudes, modes 0… per period."""
-    nx, ny, _, _, _ = mesh.grid_shape(atoms)
-    y_j = mesh.vertices(atoms, material=True)[:, 1].reshape(ny, nx + 1)[:, 0]
-    z_ji = mesh.vertices(atoms)[:, 2].reshape(ny, nx + 1)[:, :nx]
-    z_ji = z_ji - z_ji.mean(axis=1, keepdims=True)
-    return y_j, np.abs(np.fft.rfft(z_ji, axis=1)) * 2 / nx
+amplitudes = mesh.height_modes  # (y_j, amplitude_jm), modes per period
 
 
 def main(argv=None) -> int:

@@ -193,3 +193,15 @@ def test_not_a_sheet_is_refused():
 
     with pytest.raises(InputError, match="aseleaf sheet"):
         mesh.surface(Atoms("C4", positions=np.eye(4, 3)))
+
+
+@pytest.mark.parametrize("m, amplitude", [(1, 0.5), (3, 2.0), (7, 0.25)])
+def test_height_modes_of_a_pure_wave(m, amplitude):
+    at = aseleaf.strip(40, 6, "1", period=40.0)
+    x = at.positions[:, 0]
+    at.positions[:, 2] += amplitude * np.cos(2 * np.pi * m * x / 40.0)
+    y_j, amp_jm = mesh.height_modes(at)
+    assert len(y_j) == 6 and np.all(np.diff(y_j) > 0)
+    np.testing.assert_allclose(amp_jm[:, m], amplitude, rtol=1e-9)
+    others = np.delete(amp_jm, m, axis=1)
+    assert others.max() < 1e-9 * amplitude

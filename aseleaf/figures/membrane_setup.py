@@ -227,13 +227,13 @@ def waves(atoms, rows: tuple[int, ...] | None = None, top: int = 3) -> list[dict
     For each row: material y, rms height, the ``top`` strongest Fourier modes and the
     power-weighted mean mode (larger = shorter waves).
     """
-    nx, ny, _, _, _ = mesh.grid_shape(atoms)
-    Y_j = mesh.vertices(atoms, material=True)[:, 1].reshape(ny, nx + 1)[:, 0]
-    z_ji = mesh.vertices(atoms)[:, 2].reshape(ny, nx + 1)[:, :nx]
+    Y_j, amp_jm = mesh.height_modes(atoms)
+    z_ji = mesh.vertices(atoms)[:, 2].reshape(len(Y_j), -1)[:, :-1]
+    ny = len(Y_j)
     out = []
     for j in rows if rows is not None else range(0, ny, max(1, ny // 10)):
         z = z_ji[j] - z_ji[j].mean()
-        amp_m = np.abs(np.fft.rfft(z)) * 2 / nx
+        amp_m = amp_jm[j]
         power_m = amp_m[1:] ** 2
         order = np.argsort(amp_m[1:])[::-1][:top] + 1
         out.append({"row": int(j), "y": float(Y_j[j]), "rms_height": float(z.std()),

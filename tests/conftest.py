@@ -20,6 +20,49 @@ def is_picture():
     return _is_picture
 
 
+def _check_rigid_motions(at, fresh_calculator: bool = False) -> None:
+    """E unchanged by a translation and a rotation (cell too); the forces rotate with the sheet.
+
+    ``fresh_calculator``: the moved copy gets a new calculator rebuilt by ``todict()``
+    (so nothing cached, e.g. a neighbour list, carries over); else it shares ``at``'s.
+    """
+    from aseleaf import LeafCalculator
+
+    e0, f0 = at.get_potential_energy(), at.get_forces()
+    t = at.copy()
+    t.calc = LeafCalculator(**at.calc.todict()) if fresh_calculator else at.calc
+    t.translate([0.3, -1.7, 2.2])
+    assert t.get_potential_energy() == pytest.approx(e0, rel=1e-12)
+    t.rotate(37.0, (1, 2, 3), center="COM", rotate_cell=True)
+    assert t.get_potential_energy() == pytest.approx(e0, rel=1e-11)
+    R = np.linalg.lstsq(at.positions - at.positions.mean(0), t.positions - t.positions.mean(0),
+                        rcond=None)[0]
+    np.testing.assert_allclose(t.get_forces(), f0 @ R, atol=1e-9 * np.abs(f0).max())
+
+
+def _check_period_shifts(at) -> None:
+    """E unchanged when atoms move by whole periods, and after ``atoms.wrap()``."""
+    e0 = at.get_potential_energy()
+    rng = np.random.default_rng(3)
+    idx = rng.choice(len(at), size=10, replace=False)
+    at.positions[idx] += np.outer(rng.integers(-2, 3, size=10), at.cell[0])
+    assert at.get_potential_energy() == pytest.approx(e0, rel=1e-12)
+    at.wrap()
+    assert at.get_potential_energy() == pytest.approx(e0, rel=1e-12)
+
+
+@pytest.fixture
+def check_rigid_motions():
+    """``check_rigid_motions(atoms, fresh_calculator=False)``: see :func:`_check_rigid_motions`."""
+    return _check_rigid_motions
+
+
+@pytest.fixture
+def check_period_shifts():
+    """``check_period_shifts(atoms)``: see :func:`_check_period_shifts`."""
+    return _check_period_shifts
+
+
 @pytest.fixture
 def tiny_membrane_setup():
     """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,

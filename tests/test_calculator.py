@@ -60,30 +60,12 @@ def test_stress_equals_cell_derivative(kind):
 
 
 @pytest.mark.parametrize("kind", ["periodic", "free", "cylinder"])
-def test_energy_invariant_under_rigid_motions(kind):
-    at = _sheet(kind)
-    e0, f0 = at.get_potential_energy(), at.get_forces()
-    t = at.copy()
-    t.calc = at.calc
-    t.translate([0.3, -1.7, 2.2])
-    assert t.get_potential_energy() == pytest.approx(e0, rel=1e-12)
-    t.rotate(37.0, (1, 2, 3), center="COM", rotate_cell=True)
-    assert t.get_potential_energy() == pytest.approx(e0, rel=1e-11)
-    # forces rotate with the sheet
-    R = np.linalg.lstsq(at.positions - at.positions.mean(0), t.positions - t.positions.mean(0),
-                        rcond=None)[0]
-    np.testing.assert_allclose(t.get_forces(), f0 @ R, atol=1e-9 * np.abs(f0).max())
+def test_energy_invariant_under_rigid_motions(kind, check_rigid_motions):
+    check_rigid_motions(_sheet(kind))
 
 
-def test_energy_invariant_under_shifting_atoms_by_the_period():
-    at = _sheet("periodic")
-    e0 = at.get_potential_energy()
-    rng = np.random.default_rng(3)
-    idx = rng.choice(len(at), size=10, replace=False)
-    at.positions[idx] += np.outer(rng.integers(-2, 3, size=10), at.cell[0])
-    assert at.get_potential_energy() == pytest.approx(e0, rel=1e-12)
-    at.wrap()
-    assert at.get_potential_energy() == pytest.approx(e0, rel=1e-12)
+def test_energy_invariant_under_shifting_atoms_by_the_period(check_period_shifts):
+    check_period_shifts(_sheet("periodic"))
 
 
 @pytest.mark.parametrize("geometry", ["periodic", "free", "cylinder"])

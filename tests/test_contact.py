@@ -147,30 +147,13 @@ def test_contact_absent_is_todays_calculator():
 
 
 @pytest.mark.parametrize("kind", ["periodic", "free", "cylinder"])
-def test_invariant_under_translation_and_rotation(kind):
-    at = _crumpled(kind)
-    e0, f0 = at.get_potential_energy(), at.get_forces()
-    t = at.copy()
-    t.calc = LeafCalculator(**at.calc.todict())
-    t.translate([0.3, -1.7, 2.2])
-    assert t.get_potential_energy() == pytest.approx(e0, rel=1e-12)
-    t.rotate(37.0, (1, 2, 3), center="COM", rotate_cell=True)
-    assert t.get_potential_energy() == pytest.approx(e0, rel=1e-11)
-    R = np.linalg.lstsq(at.positions - at.positions.mean(0), t.positions - t.positions.mean(0),
-                        rcond=None)[0]
-    np.testing.assert_allclose(t.get_forces(), f0 @ R, atol=1e-9 * np.abs(f0).max())
+def test_invariant_under_translation_and_rotation(kind, check_rigid_motions):
+    check_rigid_motions(_crumpled(kind), fresh_calculator=True)
 
 
 @pytest.mark.parametrize("kind", ["periodic", "tiny period"])
-def test_invariant_under_period_shifts_and_wrap(kind):
-    at = _crumpled(kind)
-    e0 = at.get_potential_energy()
-    rng = np.random.default_rng(3)
-    idx = rng.choice(len(at), size=10, replace=False)
-    at.positions[idx] += np.outer(rng.integers(-2, 3, size=10), at.cell[0])
-    assert at.get_potential_energy() == pytest.approx(e0, rel=1e-12)
-    at.wrap()
-    assert at.get_potential_energy() == pytest.approx(e0, rel=1e-12)
+def test_invariant_under_period_shifts_and_wrap(kind, check_period_shifts):
+    check_period_shifts(_crumpled(kind))
 
 
 def test_neighbour_list_is_rebuilt_when_atoms_move_more_than_half_the_skin():

@@ -24,7 +24,8 @@ __all__ = ["save", "load", "optimizer_state", "restore_optimizer_state"]
 FORMAT = "aseleaf-checkpoint-1"
 # attributes that belong to the run's plumbing, not the optimizer's state
 _SKIP = {"optimizable", "atoms", "observers", "logfile", "trajectory", "_orig_trajectory",
-         "comm", "restart", "nsteps", "max_steps", "fmax", "precon", "_precon_cache"}
+         "comm", "restart", "nsteps", "max_steps", "fmax", "precon", "_precon_cache",
+         "_gradient_buf"}
 
 
 def _capture(obj: Any, prefix: str, arrays: dict, scalars: dict, lists: dict) -> None:

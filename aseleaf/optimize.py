@@ -62,7 +62,7 @@ class OneCallOptimizer(Optimizer):
         """ASE's step loop (``Dynamics.irun``), asking the calculator once per step, not thrice."""
         self.fmax = fmax
         self.max_steps = self.nsteps + steps
-        gradient = self.optimizable.get_gradient()
+        gradient = self.gradient()
         if self.nsteps == 0:
             self.log(gradient)
             if self.trajectory is None or self._traj_is_empty():
@@ -74,11 +74,48 @@ class OneCallOptimizer(Optimizer):
             self.step(gradient)
             self._fresh = False
             self.nsteps += 1
-            gradient = self.optimizable.get_gradient()
+            gradient = self.gradient()
             self.log(gradient)
             self.call_observers()
             converged = self.gradient_converged(gradient)
             yield converged
+
+    def _plain_atoms(self):
+        """The Atoms when the optimizable is plain Atoms, unconstrained, under a LeafCalculator."""
+        from .calculator import LeafCalculator
+
+        opt = self.optimizable
+        if type(opt) is OptimizableAtoms and not opt.atoms.constraints and isinstance(
+                opt.atoms.calc, LeafCalculator):
+            return opt.atoms
+        return None
+
+    def gradient(self) -> np.ndarray:
+        """−F flat, as ``optimizable.get_gradient()``; for plain Atoms without its two copies.
+
+        ASE copies the calculator's forces and then negates the copy into a
+        new array (3N doubles allocated twice a step); here the negation goes
+        straight into one buffer, overwritten at the next call (steps copy
+        what they keep). A LeafCalculator computes the forces with the energy,
+        so asking for the energy runs the calculation when the state changed.
+        """
+        atoms = self._plain_atoms()
+        if atoms is None:
+            return self.optimizable.get_gradient()
+        atoms.calc.get_property("energy", atoms)
+        forces = atoms.calc.results["forces"].reshape(-1)
+        buf = getattr(self, "_gradient_buf", None)
+        if buf is None or len(buf) != len(forces):
+            buf = self._gradient_buf = np.empty(len(forces))
+        return np.negative(forces, out=buf)
+
+    def set_x(self, x: np.ndarray) -> None:
+        """``optimizable.set_x(x)``; for plain Atoms one copy into the positions, not two."""
+        atoms = self._plain_atoms()
+        if atoms is None:
+            self.optimizable.set_x(x)
+        else:
+            np.copyto(atoms.arrays["positions"], x.reshape(-1, 3))
 
     def gradient_converged(self, gradient) -> bool:
         """ASE's test, max over atoms of |gradient| < fmax, by one compiled pass."""
@@ -202,7 +239,7 @@ class LBFGSB(OneCallOptimizer):
             while self.task[0] == _NEW_X:
                 self._setulb_call()
             if self.task[0] == _FG:
-                self.optimizable.set_x(self.x)
+                self.set_x(self.x)
                 return
             # CONVERGENCE (no decrease at all), or the line search gave up: start afresh here
             self.restarts += 1
@@ -434,7 +471,7 @@ class LeafLBFGS(OneCallOptimizer):
             self._accept(f, g, pair=True)
         else:
             self._shrink(f, g)
-        self.optimizable.set_x(self.x)
+        self.set_x(self.x)
 
     def _accept(self, f: float, g: np.ndarray, pair: bool) -> None:
         """Make the trial point x₀ and send out the first trial along a new direction."""

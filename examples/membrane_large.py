@@ -21,7 +21,7 @@ resume), with a trajectory frame every 2000 steps. At the end (or with
 ``--report-only`` on what is there) it prints the energy, steps and wall
 time and the generations: the height's Fourier amplitudes per mode (waves
 per period) against material y, side by side with the coarse sheet's at
-y/f, and writes ``OUT/membrane_large.{json,csv,png}``.
+y/f scaled by f (the refine start's shape), and writes ``OUT/membrane_large.{json,csv,png}``.
 """
 
 from __future__ import annotations
@@ -62,7 +62,8 @@ def report(atoms, setup: Setup, coarse: Path | None, out: Path, run: dict) -> di
     if coarse is not None:
         c = aseleaf.load(coarse)
         cy_j, camp_jm = amplitudes(c)
-        sheets.append(("coarse", cy_j * f, camp_jm))
+        # scaled up f times, as the refine start lays it: what differs is the large sheet's own
+        sheets.append(("coarse × f", cy_j * f, camp_jm * f))
         run["coarse_energy"] = float(c.get_potential_energy())
     print(f"large sheet {len(atoms):,} atoms: E = {run['energy']:.4f}, fmax {run['fmax']:.2e}, "
           f"{run['steps']:,} steps, {run['wall_s_total']:.0f} s")

@@ -12,9 +12,10 @@ _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from . import analytic, contact, continuum, elastica, flower, mesh, metric, plots, starts
 from .calculator import LeafCalculator
 from .errors import InputError, RelaxDiverged
+from .io import load
 from .lattice import SheetSpec
 from .relax import RelaxResult, relax
-from .sheet import cylinder, load, strip
+from .sheet import cylinder, strip
 
 __version__ = "0.1.0"
 

@@ -424,9 +424,8 @@ def _short(v):
 
 def cmd_info(args) -> int:
     from .calculator import fmax
-    from .io import read_frames
+    from .io import load, read_frames
     from .mesh import contact_report
-    from .sheet import load
 
     atoms = load(args.traj)
     _, n_frames = read_frames(args.traj, 0)

@@ -1,4 +1,5 @@
-"""Files: read trajectory frames with clear errors, write results atomically."""
+"""Files: read trajectory frames (and the live sheet of one) with clear errors, write results
+atomically."""
 
 from __future__ import annotations
 
@@ -8,9 +9,12 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from ase import Atoms
+
+from .calculator import LeafCalculator
 from .errors import InputError
 
-__all__ = ["read_frames", "write_json_atomic", "AtomicPath", "jsonable"]
+__all__ = ["load", "read_frames", "write_json_atomic", "AtomicPath", "jsonable"]
 
 
 def read_frames(path: str | Path, index: int | slice = -1):
@@ -77,3 +81,48 @@ def jsonable(x):
     if isinstance(x, Path):
         return str(x)
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def load(path: str | Path, index: int = -1) -> Atoms:
+    """Frame ``index`` of a trajectory written by aseleaf, with its LeafCalculator rebuilt.
+
+    Parameters
+    ----------
+    path : str or Path
+        An ASE trajectory whose frames carry the LeafCalculator's parameters
+        (sheet and metric): any frame written with the calculator attached,
+        by :func:`aseleaf.relax` or by plain ``ase.io.write``.
+    index : int
+        The frame (default the last).
+
+    Returns
+    -------
+    ase.Atoms
+        The frame with a live :class:`~aseleaf.calculator.LeafCalculator`
+        (``ase.io.read`` gives a SinglePointCalculator, which cannot evaluate
+        a moved sheet), ready to relax further or evaluate; its self-contact
+        term, if the frame was written with one, restored.
+
+    Raises
+    ------
+    InputError
+        For a missing, corrupt or foreign file, or a frame whose atom count
+        does not match its sheet.
+    """
+    atoms, _ = read_frames(path, index)
+    calc = atoms.calc
+    params = getattr(calc, "parameters", None) or {}
+    if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
+        raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
+                         "LeafCalculator sheet and metric")
+    contact = params.get("contact")
+    new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
+                         K=params.get("K", 1.0), contact=None if contact is None else
+                         dict(contact))
+    if len(atoms) != len(new.lattice.material_i3):
+        raise InputError(f"{str(path)!r}: {len(atoms)} atoms do not match its sheet "
+                         f"({len(new.lattice.material_i3)} atoms)")
+    atoms.calc = new
+    if "material" not in atoms.arrays:
+        atoms.set_array("material", new.lattice.material_i3)
+    return atoms

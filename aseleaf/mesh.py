@@ -296,8 +296,7 @@ def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = Fals
     coordinates of the Atoms. The file is written to a temporary file beside
     it and renamed into place. Returns the path written.
     """
-    from .io import AtomicPath
-    from .sheet import load
+    from .io import AtomicPath, load
 
     out_path = Path(out_path)
     suffix = out_path.suffix.lower()

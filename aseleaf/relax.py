@@ -24,9 +24,9 @@ from . import optimizers, starts
 from .calculator import LeafCalculator
 from .calculator import fmax as _fmax
 from .errors import InputError, RelaxDiverged
+from .io import load
 from .optimizers import BFGS_MAX_ATOMS
 from .run import MAX_STRETCH, Run
-from .sheet import load
 
 __all__ = ["OPTIMIZERS", "INITIALS", "RelaxResult", "RelaxDiverged", "relax",
            "initial_positions", "BFGS_MAX_ATOMS", "MAX_STRETCH"]

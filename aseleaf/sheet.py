@@ -11,7 +11,6 @@ from the registry in :mod:`aseleaf.starts`.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 from ase import Atoms
@@ -19,11 +18,10 @@ from ase import Atoms
 from . import starts
 from .calculator import LeafCalculator
 from .errors import InputError
-from .io import read_frames
 from .lattice import SheetSpec
 from .metric import Metric, from_dict, parse
 
-__all__ = ["strip", "cylinder", "load", "make_sheet"]
+__all__ = ["strip", "cylinder", "make_sheet"]
 
 
 def _cell(spec: SheetSpec, X_i3: np.ndarray) -> np.ndarray:
@@ -149,48 +147,3 @@ def cylinder(nx: int, ny: int, metric: Metric | dict | str, layers: int = 2,
     spec = SheetSpec(nx=nx, ny=ny, layers=layers, geometry="cylinder", origin=origin, a=a)
     return make_sheet(spec, metric, K=K, start=start, noise=noise, seed=seed, contact=contact,
                       **options)
-
-
-def load(path: str | Path, index: int = -1) -> Atoms:
-    """Frame ``index`` of a trajectory written by aseleaf, with its LeafCalculator rebuilt.
-
-    Parameters
-    ----------
-    path : str or Path
-        An ASE trajectory whose frames carry the LeafCalculator's parameters
-        (sheet and metric): any frame written with the calculator attached,
-        by :func:`aseleaf.relax` or by plain ``ase.io.write``.
-    index : int
-        The frame (default the last).
-
-    Returns
-    -------
-    ase.Atoms
-        The frame with a live :class:`~aseleaf.calculator.LeafCalculator`
-        (``ase.io.read`` gives a SinglePointCalculator, which cannot evaluate
-        a moved sheet), ready to relax further or evaluate; its self-contact
-        term, if the frame was written with one, restored.
-
-    Raises
-    ------
-    InputError
-        For a missing, corrupt or foreign file, or a frame whose atom count
-        does not match its sheet.
-    """
-    atoms, _ = read_frames(path, index)
-    calc = atoms.calc
-    params = getattr(calc, "parameters", None) or {}
-    if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
-        raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
-                         "LeafCalculator sheet and metric")
-    contact = params.get("contact")
-    new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
-                         K=params.get("K", 1.0), contact=None if contact is None else
-                         dict(contact))
-    if len(atoms) != len(new.lattice.material_i3):
-        raise InputError(f"{str(path)!r}: {len(atoms)} atoms do not match its sheet "
-                         f"({len(new.lattice.material_i3)} atoms)")
-    atoms.calc = new
-    if "material" not in atoms.arrays:
-        atoms.set_array("material", new.lattice.material_i3)
-    return atoms

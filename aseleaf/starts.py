@@ -427,7 +427,7 @@ def refine(atoms: Atoms, *, coarse: Atoms | str | None = None) -> np.ndarray:
         raise InputError("the 'refine' start needs coarse=: a relaxed x-periodic strip "
                          "(Atoms or a trajectory path) 1/f the size of this one")
     if not isinstance(coarse, Atoms):
-        from .sheet import load
+        from .io import load
 
         coarse = load(coarse)
     lat, clat = _lattice(atoms), _lattice(coarse)

@@ -68,7 +68,8 @@ def test_no_two_modules_import_each_other():
 
 @pytest.mark.parametrize("low, high", [("aseleaf.lattice", "aseleaf.calculator"),
                                        ("aseleaf.calculator", "aseleaf.sheet"),
-                                       ("aseleaf.sheet", "aseleaf.relax"),
+                                       ("aseleaf.io", "aseleaf.relax"),
+                                       ("aseleaf.starts", "aseleaf.sheet"),
                                        ("aseleaf.starts", "aseleaf.relax")])
 def test_layers_import_downward(low, high):
     graph = import_graph()

@@ -131,17 +131,22 @@ def main(argv=None) -> int:
     setup = Setup(nx=600 * a.factor, ny=60 * a.factor, scale=float(a.factor))
     a.out.mkdir(parents=True, exist_ok=True)
     ck, traj = a.out / "large.npz", a.out / "large.traj"
-    t0 = time.perf_counter()
-    atoms = build(setup, a.coarse)
-    print(f"built {len(atoms):,} atoms (start: {'refine ' + str(a.coarse) if a.coarse else 'waves'}"
-          f") in {time.perf_counter() - t0:.1f} s; E = {atoms.get_potential_energy():.4f}; "
-          f"period {setup.period:.4f}; ASELEAF_THREADS={os.environ.get('ASELEAF_THREADS', '1')}",
-          flush=True)
-    if a.report_only:
+    if a.report_only:  # the trajectory's last frame; the wall time from the checkpoint
+        from aseleaf import checkpoint
+        from aseleaf.calculator import fmax
+
         atoms = aseleaf.load(traj)
-        run = {"energy": float(atoms.get_potential_energy()), "fmax": aseleaf.calculator.fmax(
-            atoms.get_forces()), "steps": int(atoms.info.get("step", -1)), "wall_s_total": 0.0}
+        wall = checkpoint.load(ck)["wall_s"] if ck.is_file() else float("nan")
+        run = {"energy": float(atoms.get_potential_energy()), "fmax": fmax(atoms.get_forces()),
+               "steps": int(atoms.info.get("step", -1)), "wall_s_total": float(wall)}
     else:
+        t0 = time.perf_counter()
+        atoms = build(setup, a.coarse)
+        print(f"built {len(atoms):,} atoms (start: "
+              f"{'refine ' + str(a.coarse) if a.coarse else 'waves'}) in "
+              f"{time.perf_counter() - t0:.1f} s; E = {atoms.get_potential_energy():.4f}; period "
+              f"{setup.period:.4f}; ASELEAF_THREADS={os.environ.get('ASELEAF_THREADS', '1')}",
+              flush=True)
         r = aseleaf.relax(atoms, fmax=a.fmax, steps=a.steps, checkpoint=ck, resume=ck.is_file(),
                           trajectory=traj, traj_interval=2000, checkpoint_interval=500,
                           progress=True)

@@ -178,8 +178,9 @@ def relax(
         A name of :data:`aseleaf.optimizers.OPTIMIZERS` (FIRE, FIRE2, LBFGS,
         PreconLBFGS, BFGS of ASE; LeafLBFGS, LBFGSB of :mod:`aseleaf.optimize`);
         ``maxstep`` is passed to it when given. The default, LeafLBFGS, reached
-        fmax 1e-4 in the fewest steps and least time on the strip, Fig. 1 and
-        trumpet cases measured (README, "Speed").
+        fmax 1e-4 in the least time on the strip, Fig. 1 and trumpet cases
+        measured (README, "Speed"; SciPy's L-BFGS-B takes fewer steps on some,
+        each dearer).
     trajectory, traj_interval
         An ASE trajectory, a frame every ``traj_interval`` steps and the last
         (``info["step"]`` is its step), with the calculator's parameters, so

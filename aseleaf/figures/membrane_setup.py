@@ -83,7 +83,7 @@ class Setup:
     final_steps: int = 60_000
     traj_interval: int = 1000
     fmax: float = 1e-4
-    # relax()'s default: to fmax 1e-4 in 27,279 steps (E = 28.419) from the waves start, where
+    # relax()'s default: to fmax 1e-4 in 25,647 steps (E = 28.496) from the waves start, where
     # FIRE took 15,769 steps to reach 1e-3 at E = 82.16
     optimizer: str = "LeafLBFGS"
     noise: float = 0.01

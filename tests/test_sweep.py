@@ -504,3 +504,36 @@ def test_the_example_sweep_files_are_valid():
         stages = load_sweep(p).points[0].config.stages
         assert [(s.get("name"), s["optimizer"], s["fmax"]) for s in stages] == [
             ("shallow", "LBFGS", 1e-3), (None, "LBFGS", 1e-4)]
+
+
+def test_flower_compare_finds_each_row_of_the_csv_and_reports_what_differs(tmp_path, capsys):
+    """examples/flower_sweep/compare.py: database rows against the serial script's CSV."""
+    import csv as _csv
+    import importlib.util
+
+    from ase import Atoms
+    from ase.db import connect
+
+    spec = importlib.util.spec_from_file_location(
+        "flower_compare", Path(__file__).parents[1] / "examples" / "flower_sweep" / "compare.py")
+    compare = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(compare)
+    fields = ["series", "k", "nx", "ny", "layers", "seed", "ripples", "onset_ripples",
+              "deep_ripples", "energy"]
+    table = [["R", 0.5, 48, 12, 2, 0, 3, 20, 4, 2.61359],
+             ["R", 0.5, 48, 12, 2, 1, 5, 19, 3, 2.78987]]
+    with open(tmp_path / "old.csv", "w", newline="") as fh:
+        w = _csv.writer(fh)
+        w.writerow(fields)
+        w.writerows(table)
+    db = connect(tmp_path / "f.db")
+    for seed, ripples, deep in ((0, 3, 4), (1, 5, 2)):
+        config = {"sheet": {"nx": 48, "ny": 12, "layers": 2}, "metric": {"k": 0.5},
+                  "relax": {"seed": seed}}
+        db.write(Atoms("H"), sweep="flower_R", status="done", shallow_ripples=ripples,
+                 onset_ripples=20 if seed == 0 else 19, ripples=deep,
+                 shallow_energy=2.61359 if seed == 0 else 2.78987, data={"config": config})
+    assert compare.main([str(tmp_path / "f.db"), "--csv", str(tmp_path / "old.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "('R', 0.5, 48, 12, 2, 1): deep 3 -> 2" in out
+    assert "series R: 2 of 2 points in the database, 1 agree" in out

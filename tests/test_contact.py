@@ -185,10 +185,61 @@ def test_small_moves_keep_the_list():
     fresh = at.copy()
     fresh.calc = LeafCalculator(**at.calc.todict())
     assert at.get_potential_energy() == pytest.approx(fresh.get_potential_energy(), rel=1e-12)
-    assert term.rebuilds == 1
+    assert term.rebuilds == 1 and term.refilters == 2  # 0.19 > skin/8: the working list
     at.cell[0, 0] *= 1.001  # a new cell: rebuilt
     at.get_potential_energy()
     assert term.rebuilds == 2
+
+
+def test_tiny_moves_keep_the_working_list():
+    at = _crumpled("periodic")
+    at.get_potential_energy()
+    term = at.calc.contact_term
+    at.positions[3] += [0.0, 0.0, 0.049]  # below skin/8 = 0.05
+    at.get_potential_energy()
+    assert (term.rebuilds, term.refilters) == (1, 1)
+
+
+def test_moves_since_the_search_add_up_across_refilters():
+    """Atoms A and B far apart at rest, 1.51 a apart in space: just outside the searched
+    list (r_c + skin = 1.5). 0.2 a each towards the other (refiltered: both within skin/2),
+    then 0.06 a more (under skin/8 since the refilter, but 0.26 > skin/2 since the search):
+    0.99 a apart, in contact, so the lists are searched again."""
+    at = aseleaf.strip(30, 4, "1", contact={"skin": 0.5})
+    top = at.get_array("material")[:, 0] >= 15
+    at.positions[top, 0] -= 15.0
+    at.positions[top, 2] += 4.0
+    a = int(np.argmax(np.where(~top, at.positions[:, 2], -np.inf)))
+    b = int(np.flatnonzero(top)[0])
+    at.positions[b] = at.positions[a] + [0.0, 0.0, 1.51]
+    term = at.calc.contact_term
+    for step in (0.0, 0.2, 0.06):
+        at.positions[a, 2] += step
+        at.positions[b, 2] -= step
+        fresh = at.copy()
+        fresh.calc = LeafCalculator(**at.calc.todict())
+        assert at.get_potential_energy() == pytest.approx(fresh.get_potential_energy(),
+                                                          rel=1e-12, abs=1e-12)
+    assert at.get_potential_energy() - _bare(at).get_potential_energy() > 1e-5
+    assert (term.rebuilds, term.refilters) == (2, 3)
+
+
+@pytest.mark.parametrize("kind", ["periodic", "cylinder"])
+def test_random_walk_matches_a_fresh_calculator_at_every_step(kind):
+    """Steps of 0–0.09 a per atom, some below skin/8, some past it, adding up past skin/2:
+    every energy and force is that of a fresh calculator, through refilters and rebuilds."""
+    at = _crumpled(kind)
+    term = at.calc.contact_term
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        e, f = at.get_potential_energy(), at.get_forces()
+        fresh = at.copy()
+        fresh.calc = LeafCalculator(**at.calc.todict())
+        assert e == pytest.approx(fresh.get_potential_energy(), rel=1e-12, abs=1e-12)
+        assert np.abs(f - fresh.get_forces()).max() < 1e-9
+        size = rng.choice([0.01, 0.03, 0.09])
+        at.positions += size * rng.uniform(-1, 1, at.positions.shape) / np.sqrt(3)
+    assert 1 < term.rebuilds < term.refilters < 30
 
 
 def _spiral(contact_, R=8.0, nx=76, ny=4, pitch=0.3, seed=0):

@@ -70,7 +70,8 @@ from .errors import InputError
 from .lattice import SheetSpec, material_positions
 from .metric import Metric, from_dict
 
-__all__ = ["ContactSpec", "Contact", "resolve", "problems", "overlaps", "far_pairs", "KEYS"]
+__all__ = ["ContactSpec", "Contact", "resolve", "problems", "overlaps", "far_pairs", "KEYS",
+           "INNER"]
 
 #: contact parameters and their defaults in units of the lattice spacing a (stiffness in 𝒦)
 DEFAULTS = {"radius": 1.0, "stiffness": 1.0, "exclusion": 4.0, "skin": 0.5}

@@ -3,6 +3,7 @@
     python benchmarks/bench_contact.py                 # the Fig. 1 sheet: flat and its waves start
     python benchmarks/bench_contact.py --traj X.traj   # and a relaxed frame (Fig. Membrane_setup)
     python benchmarks/bench_contact.py --relax 200     # and 200 FIRE steps through aseleaf.relax
+    python benchmarks/bench_contact.py --relax 200 --optimizer LeafLBFGS   # the figures' optimizer
     python benchmarks/bench_contact.py --sheets untouched   # one of flat, waves, untouched
 
 Not a test: nothing here asserts a time. Every comparison is a ratio measured
@@ -22,12 +23,12 @@ shared). The sheets, all the Fig. `Membrane_setup` sheet (600 × 60 × 2 =
   flat at rest, noise 0.01): what the term costs where it does nothing.
 
 For each: ``atoms.get_forces()`` through the calculator with contact off;
-with contact on between rebuilds of its Verlet list (the list valid: the
-calls of a relaxation in between rebuilds); one rebuild alone
-(:func:`aseleaf.contact.far_pairs`); the pairs in the list and the
-overlapping atoms. ``--relax N`` runs N FIRE steps through
-:func:`aseleaf.relax` from the same start with contact off and on: the time
-per step with the optimizer and the rebuilds it needed.
+with contact on while its Verlet lists are valid (the calls of a relaxation
+in between refilters); one search of the list alone
+(:func:`aseleaf.contact.far_pairs`) and one refilter of the working list;
+the pairs in both lists and the overlapping atoms. ``--relax N`` runs N
+steps through :func:`aseleaf.relax` from the same start with contact off and
+on: the time per step with the optimizer, searches and refilters included.
 """
 
 from __future__ import annotations
@@ -73,13 +74,15 @@ def evaluate(at, budget: float = 3.0) -> dict:
     p = term.params
     t_build = timings(lambda: contact.far_pairs(term, pos, cellx, p.radius + p.skin, p.exclusion),
                       budget=budget, calls=20)
-    return {"off": t_off, "on": t_on, "rebuild": t_build, "pairs": len(term.i_p),
+    t_filter = timings(lambda: term._refilter(pos, cellx), budget=budget, calls=20)
+    return {"off": t_off, "on": t_on, "rebuild": t_build, "refilter": t_filter,
+            "pairs": len(term.i_p), "searched": len(term._searched[0]),
             "rebuilds": term.rebuilds, "overlaps": contact.overlaps(on),
             "e_contact": float(on.get_potential_energy() - off.get_potential_energy())}
 
 
-def relax_steps(at, steps: int) -> dict:
-    """ms per FIRE step through aseleaf.relax, contact off then on, from the same start."""
+def relax_steps(at, steps: int, optimizer: str = "FIRE") -> dict:
+    """ms per step through aseleaf.relax, contact off then on, from the same start."""
     import aseleaf
     from aseleaf.calculator import LeafCalculator
 
@@ -88,17 +91,20 @@ def relax_steps(at, steps: int) -> dict:
         a = at.copy()
         a.calc = LeafCalculator(**{**at.calc.todict(), "contact": c})
         t0 = time.perf_counter()
-        r = aseleaf.relax(a, fmax=1e-9, steps=steps, optimizer="FIRE", progress=False)
+        r = aseleaf.relax(a, fmax=1e-9, steps=steps, optimizer=optimizer, progress=False)
         out[label] = 1e3 * (time.perf_counter() - t0) / max(r.steps, 1)
         if c:
             out["rebuilds"] = a.calc.contact_term.rebuilds
+            out["refilters"] = a.calc.contact_term.refilters
     return out
 
 
-def lines_for(name: str, at, relax: int) -> list[str]:
+def lines_for(name: str, at, relax: int, optimizer: str = "FIRE") -> list[str]:
     r = evaluate(at)
     (a_off, m_off), (a_on, m_on), (b, mb) = r["off"], r["on"], r["rebuild"]
-    out = [f"--- {name}: {len(at)} atoms, {r['pairs']:,} pairs in the list (r < r_c + skin), "
+    fa, fm = r["refilter"]
+    out = [f"--- {name}: {len(at)} atoms, {r['pairs']:,} pairs in the working list "
+           f"(r < r_c + skin/4; {r['searched']:,} searched, r < r_c + skin), "
            f"{r['overlaps']:,} overlapping atoms, E_contact = {r['e_contact']:.6g} "
            f"({load_average()})",
            f"{'':34}{'fastest':>9}{'median':>10}",
@@ -106,19 +112,22 @@ def lines_for(name: str, at, relax: int) -> list[str]:
            f"{'energy + forces, contact on':34}{a_on * 1e3:7.3f}ms{m_on * 1e3:8.3f}ms   "
            f"ratio {a_on / a_off:5.2f}x ({m_on / m_off:5.2f}x of the medians)",
            f"{'one rebuild of the list':34}{b * 1e3:7.1f}ms{mb * 1e3:8.1f}ms   "
-           f"= {b / a_off:5.1f} calls without contact"]
+           f"= {b / a_off:5.1f} calls without contact",
+           f"{'one refilter of the working list':34}{fa * 1e3:7.3f}ms{fm * 1e3:8.3f}ms   "
+           f"= {fa / a_off:5.1f} calls without contact"]
     if relax:
-        s = relax_steps(at, relax)
-        out.append(f"{relax} FIRE steps (aseleaf.relax): {s['off']:.2f} ms/step off, "
+        s = relax_steps(at, relax, optimizer)
+        out.append(f"{relax} {optimizer} steps (aseleaf.relax): {s['off']:.2f} ms/step off, "
                    f"{s['on']:.2f} ms/step on, ratio {s['on'] / s['off']:.2f}x, "
-                   f"{s['rebuilds']} rebuilds ({load_average()})")
+                   f"{s['rebuilds']} searches, {s['refilters']} refilters ({load_average()})")
     return out
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--traj", type=Path, help="a trajectory whose last frame is also measured")
-    p.add_argument("--relax", type=int, default=0, help="FIRE steps per sheet (0: none)")
+    p.add_argument("--relax", type=int, default=0, help="relaxation steps per sheet (0: none)")
+    p.add_argument("--optimizer", default="FIRE", help="for --relax (default FIRE)")
     p.add_argument("--sheets", nargs="*", default=["flat", "waves", "untouched"],
                    choices=["flat", "waves", "untouched"],
                    help="which sheets (default all; waves takes 25 s to build)")
@@ -139,7 +148,7 @@ def main(argv=None) -> int:
     if a.traj:
         todo.append((f"last frame of {a.traj}", aseleaf.load(a.traj)))
     for name, at in todo:
-        print("\n".join(lines_for(name, at, a.relax)), flush=True)
+        print("\n".join(lines_for(name, at, a.relax, a.optimizer)), flush=True)
     return 0
 
 

@@ -1,5 +1,6 @@
 """pytest-benchmark view of benchmarks/bench_contact.py: energy + forces on the Fig. 1 sheet
-(72,000 atoms) with the self-contact term off and on, and one rebuild of its Verlet list.
+(72,000 atoms) with the self-contact term off and on, one search of its Verlet list and one
+refilter of the working list.
 
 Run: ``python -m pytest benchmarks/test_bench_contact.py -q --benchmark-columns=min,median``
 (not part of the test suite; nothing is asserted about time). ``python
@@ -47,3 +48,14 @@ def test_rebuild(benchmark, start):
     term, p = calc.contact_term, calc.contact_term.params
     pos, cellx = np.ascontiguousarray(start.positions), np.array(start.cell[0])
     benchmark(contact.far_pairs, term, pos, cellx, p.radius + p.skin, p.exclusion)
+
+
+def test_refilter(benchmark, start):
+    from aseleaf.calculator import LeafCalculator
+
+    at = start.copy()
+    at.calc = LeafCalculator(**{**start.calc.todict(), "contact": True})
+    at.get_forces()
+    term = at.calc.contact_term
+    pos, cellx = np.ascontiguousarray(at.positions), np.array(at.cell[0])
+    benchmark(term._refilter, pos, cellx)

@@ -271,12 +271,12 @@ def far_pairs(model: Contact, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: f
     q_t, fold_t, fold_b, box = _fold(P, cellx_3, lam, frame, order, start, mode == CELL)
     shift_t = fold_t if w_i is None else fold_t + w_i[order]
     half = 0.5 * (box[:, 3:] - box[:, :3])
-    reach = cutoff + 2.0 * float(half.max(initial=0.0))
-    cell_b3, dims, width = _cells(0.5 * (box[:, 3:] + box[:, :3]), lam, reach, mode == CELL)
+    reach_3 = cutoff + 2.0 * (half.max(axis=0) if len(half) else np.zeros(3))  # per axis
+    cell_b3, dims, width = _cells(0.5 * (box[:, 3:] + box[:, :3]), lam, reach_3, mode == CELL)
     border, bstart, table_key, table_cell = _hash_cells(_keys(cell_b3, dims))
     return _search(q_t, shift_t, fold_t, fold_b, X_t, g_t, s.material_length, mode,
                    cutoff * cutoff, exclusion * exclusion, lam, order, start, box, rest,
-                   cell_b3, dims, int(np.ceil(reach / width)), border, bstart, table_key,
+                   cell_b3, dims, int(np.ceil(reach_3[0] / width)), border, bstart, table_key,
                    table_cell)
 
 
@@ -429,28 +429,29 @@ def _pair_terms(pos, cellx, i_p, j_p, n_p, rc2, scale, forces, energies,
 def _cells(q, lam, cutoff, periodic):  # pragma: no cover - numba
     """Cell coordinates (N, 3) of q, grid dims (3,) and the x cell width.
 
-    Cells are ≥ cutoff wide; periodic: q[:, 0] ∈ [0, λ) in ⌊λ/cutoff⌋ (≥ 1) cells.
+    Cells are ≥ cutoff[a] wide along axis a; periodic: q[:, 0] ∈ [0, λ) in
+    ⌊λ/cutoff[0]⌋ (≥ 1) cells.
     """
     n = len(q)
     lo, hi = np.empty(3), np.empty(3)
     for a in range(3):
         lo[a], hi[a] = q[:, a].min(), q[:, a].max()
     dims = np.empty(3, dtype=np.int64)
-    width = cutoff
+    width = cutoff.copy()
     if periodic:
-        dims[0] = max(1, int(lam // cutoff))
-        width = lam / dims[0]
+        dims[0] = max(1, int(lam // cutoff[0]))
+        width[0] = lam / dims[0]
         lo[0] = 0.0
     else:
-        dims[0] = int((hi[0] - lo[0]) // cutoff) + 1
+        dims[0] = int((hi[0] - lo[0]) // cutoff[0]) + 1
     for a in (1, 2):
-        dims[a] = int((hi[a] - lo[a]) // cutoff) + 1
+        dims[a] = int((hi[a] - lo[a]) // cutoff[a]) + 1
     cell = np.empty((n, 3), dtype=np.int64)
     for i in range(n):
-        cell[i, 0] = min(max(int((q[i, 0] - lo[0]) // width), 0), dims[0] - 1)
+        cell[i, 0] = min(max(int((q[i, 0] - lo[0]) // width[0]), 0), dims[0] - 1)
         for a in (1, 2):
-            cell[i, a] = min(int((q[i, a] - lo[a]) // cutoff), dims[a] - 1)
-    return cell, dims, width
+            cell[i, a] = min(int((q[i, a] - lo[a]) // width[a]), dims[a] - 1)
+    return cell, dims, width[0]
 
 
 @njit(cache=True)
@@ -615,7 +616,7 @@ def _search(q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, sta
     neighbouring cell forward of it (offset after (0, 0, 0) in order, or the
     cell itself; B at image k across the period), so each pair of blocks is
     met once; those that pass :func:`_gap2` and :func:`_rest_bound2` go by
-    atoms both ways round (:func:`_atom_pairs`).
+    atoms (:func:`_atom_pairs`).
     """
     periodic = mode == CELL
     reach = max(reach, 1) if periodic else 1  # x cells to look across: ⌈(cut + 2 h)/width⌉
@@ -655,10 +656,6 @@ def _search(q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, sta
                             out, m = _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L,
                                                  mode, cut2, m2, lam, order, start, box, rest,
                                                  out, m)
-                            if A != B or k != 0:
-                                out, m = _atom_pairs(B, A, -k, q, shift_t, fold_t, fold_b, X, g,
-                                                     L, mode, cut2, m2, lam, order, start, box,
-                                                     rest, out, m)
     return out[:m, 0].copy(), out[:m, 1].copy(), out[:m, 2].copy()
 
 
@@ -670,10 +667,12 @@ def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, la
     By slots (q, shift_t, fold_t, X, g are in slot order, contiguous per
     block). An atom of A farther than √cut2 from B's box, or nearer than √m2
     at rest to all of B (:func:`_atom_rest_bound2`), is passed over whole.
-    Pairs are kept with j > i (or j = i and n > 0): the call for (B, A, −k)
-    finds the others.
+    Each pair is stored once, as (i, j, n) with j > i (or j = i and n > 0),
+    turned round to (j, i, −n) if need be; a block against itself (A = B,
+    k = 0) meets each pair both ways round and keeps that one.
     """
     shift = k * lam
+    itself = A == B and k == 0
     for s in range(start[A], start[A + 1]):
         gx = _gap(q[s, 0], q[s, 0], box[B, 0] + shift, box[B, 3] + shift)
         gy = _gap(q[s, 1], q[s, 1], box[B, 1], box[B, 4])
@@ -686,7 +685,8 @@ def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, la
         for t in range(start[B], start[B + 1]):
             j = order[t]
             n = k + shift_t[s] - shift_t[t]
-            if j < i or (j == i and n <= 0):
+            flip = j < i or (j == i and n < 0)
+            if (itself and flip) or (j == i and n == 0):
                 continue
             ux = q[t, 0] + shift - q[s, 0]
             uy, uz = q[t, 1] - q[s, 1], q[t, 2] - q[s, 2]
@@ -696,7 +696,10 @@ def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, la
                 continue
             if m == len(out):
                 out = _grow(out)
-            out[m, 0], out[m, 1], out[m, 2] = i, j, n
+            if flip:
+                out[m, 0], out[m, 1], out[m, 2] = j, i, -n
+            else:
+                out[m, 0], out[m, 1], out[m, 2] = i, j, n
             m += 1
     return out, m
 

@@ -274,10 +274,11 @@ def far_pairs(model: Contact, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: f
     reach_3 = cutoff + 2.0 * (half.max(axis=0) if len(half) else np.zeros(3))  # per axis
     cell_b3, dims, width = _cells(0.5 * (box[:, 3:] + box[:, :3]), lam, reach_3, mode == CELL)
     border, bstart, table_key, table_cell = _hash_cells(_keys(cell_b3, dims))
-    return _search(q_t, shift_t, fold_t, fold_b, X_t, g_t, s.material_length, mode,
-                   cutoff * cutoff, exclusion * exclusion, lam, order, start, box, rest,
-                   cell_b3, dims, int(np.ceil(reach_3[0] / width)), border, bstart, table_key,
-                   table_cell)
+    cut2, m2 = cutoff * cutoff, exclusion * exclusion
+    blocks = _block_pairs(s.material_length, mode, cut2, m2, lam, box, rest, fold_b, cell_b3, dims,
+                          int(np.ceil(reach_3[0] / width)), border, bstart, table_key, table_cell)
+    return _atom_pairs(blocks, q_t, shift_t, fold_t, fold_b, X_t, g_t, s.material_length, mode,
+                       cut2, m2, lam, order, start, box, rest)
 
 
 def _lattice_blocks(spec: SheetSpec, X_i3: np.ndarray, g_i3: np.ndarray,
@@ -608,15 +609,15 @@ def _far(X, g, L, mode, i, j, n, m2):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _search(q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start, box, rest,
-            cell, dims, reach, border, bstart, table_key, table_cell):  # pragma: no cover - numba
-    """The far pairs within √cut2 of each other: (i_p, j_p, n_p) (see :func:`far_pairs`).
+def _block_pairs(L, mode, cut2, m2, lam, box, rest, fold_b, cell, dims, reach, border, bstart,
+                 table_key, table_cell):  # pragma: no cover - numba
+    """The pairs of blocks (A, B, k: B at image k across the period) whose atoms may make far
+    pairs within √cut2: rows of an (M, 3) array.
 
     Cell by cell of the block grid, its blocks against those of each
     neighbouring cell forward of it (offset after (0, 0, 0) in order, or the
-    cell itself; B at image k across the period), so each pair of blocks is
-    met once; those that pass :func:`_gap2` and :func:`_rest_bound2` go by
-    atoms (:func:`_atom_pairs`).
+    cell itself), so each pair of blocks is met once; kept if it passes
+    :func:`_gap2` and :func:`_rest_bound2`.
     """
     periodic = mode == CELL
     reach = max(reach, 1) if periodic else 1  # x cells to look across: ⌈(cut + 2 h)/width⌉
@@ -652,17 +653,18 @@ def _search(q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, sta
                             if _rest_bound2(rest_c, ta, tb, mode, k + fold_c[ta] - fold_c[tb],
                                             L) <= m2:
                                 continue
-                            A, B = border[ta], border[tb]
-                            out, m = _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L,
-                                                 mode, cut2, m2, lam, order, start, box, rest,
-                                                 out, m)
-    return out[:m, 0].copy(), out[:m, 1].copy(), out[:m, 2].copy()
+                            if m == len(out):
+                                out = _grow(out)
+                            out[m, 0], out[m, 1], out[m, 2] = border[ta], border[tb], k
+                            m += 1
+    return out[:m]
 
 
-@njit(cache=True, inline="always")
-def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start,
-                box, rest, out, m):  # pragma: no cover - numba
-    """The far pairs (i in A, j in B at image k) within √cut2, appended to out at row m.
+@njit(cache=True)
+def _atom_pairs(blocks, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, lam, order, start,
+                box, rest):  # pragma: no cover - numba
+    """The far pairs within √cut2 among the atoms of the block pairs (A, B, k) in ``blocks``:
+    (i_p, j_p, n_p) (see :func:`far_pairs`).
 
     By slots (q, shift_t, fold_t, X, g are in slot order, contiguous per
     block). An atom of A farther than √cut2 from B's box, or nearer than √m2
@@ -671,37 +673,41 @@ def _atom_pairs(A, B, k, q, shift_t, fold_t, fold_b, X, g, L, mode, cut2, m2, la
     turned round to (j, i, −n) if need be; a block against itself (A = B,
     k = 0) meets each pair both ways round and keeps that one.
     """
-    shift = k * lam
-    itself = A == B and k == 0
-    for s in range(start[A], start[A + 1]):
-        gx = _gap(q[s, 0], q[s, 0], box[B, 0] + shift, box[B, 3] + shift)
-        gy = _gap(q[s, 1], q[s, 1], box[B, 1], box[B, 4])
-        gz = _gap(q[s, 2], q[s, 2], box[B, 2], box[B, 5])
-        if gx * gx + gy * gy + gz * gz >= cut2:
-            continue
-        if _atom_rest_bound2(X, g, s, rest, B, mode, k + fold_t[s] - fold_b[B], L) <= m2:
-            continue
-        i = order[s]
-        for t in range(start[B], start[B + 1]):
-            j = order[t]
-            n = k + shift_t[s] - shift_t[t]
-            flip = j < i or (j == i and n < 0)
-            if (itself and flip) or (j == i and n == 0):
+    out = np.empty((max(1024, 2 * len(blocks)), 3), dtype=np.int64)
+    m = 0
+    for r in range(len(blocks)):
+        A, B, k = blocks[r, 0], blocks[r, 1], blocks[r, 2]
+        shift = k * lam
+        itself = A == B and k == 0
+        for s in range(start[A], start[A + 1]):
+            gx = _gap(q[s, 0], q[s, 0], box[B, 0] + shift, box[B, 3] + shift)
+            gy = _gap(q[s, 1], q[s, 1], box[B, 1], box[B, 4])
+            gz = _gap(q[s, 2], q[s, 2], box[B, 2], box[B, 5])
+            if gx * gx + gy * gy + gz * gz >= cut2:
                 continue
-            ux = q[t, 0] + shift - q[s, 0]
-            uy, uz = q[t, 1] - q[s, 1], q[t, 2] - q[s, 2]
-            if ux * ux + uy * uy + uz * uz >= cut2:
+            if _atom_rest_bound2(X, g, s, rest, B, mode, k + fold_t[s] - fold_b[B], L) <= m2:
                 continue
-            if not _far(X, g, L, mode, s, t, k + fold_t[s] - fold_t[t], m2):
-                continue
-            if m == len(out):
-                out = _grow(out)
-            if flip:
-                out[m, 0], out[m, 1], out[m, 2] = j, i, -n
-            else:
-                out[m, 0], out[m, 1], out[m, 2] = i, j, n
-            m += 1
-    return out, m
+            i = order[s]
+            for t in range(start[B], start[B + 1]):
+                j = order[t]
+                n = k + shift_t[s] - shift_t[t]
+                flip = j < i or (j == i and n < 0)
+                if (itself and flip) or (j == i and n == 0):
+                    continue
+                ux = q[t, 0] + shift - q[s, 0]
+                uy, uz = q[t, 1] - q[s, 1], q[t, 2] - q[s, 2]
+                if ux * ux + uy * uy + uz * uz >= cut2:
+                    continue
+                if not _far(X, g, L, mode, s, t, k + fold_t[s] - fold_t[t], m2):
+                    continue
+                if m == len(out):
+                    out = _grow(out)
+                if flip:
+                    out[m, 0], out[m, 1], out[m, 2] = j, i, -n
+                else:
+                    out[m, 0], out[m, 1], out[m, 2] = i, j, n
+                m += 1
+    return out[:m, 0].copy(), out[:m, 1].copy(), out[:m, 2].copy()
 
 
 @njit(cache=True)

@@ -253,6 +253,38 @@ def test_membrane_generations_example_compares_starts(tmp_path, is_picture):
         example.main(["--out", str(tmp_path), "--waves", "9"])
 
 
+def test_contact_generations_example(tmp_path, is_picture, capsys):
+    """examples/contact_generations.py: both sheets' energies and overlaps, the CSV, and by
+    default each sheet's two largest modes at the edge in the plot."""
+    import csv
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "contact_generations.py"
+    spec = importlib.util.spec_from_file_location("contact_generations", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    trajs = []
+    for contact, modes in ((None, [(3, 0.7, 4.0), (1, 0.3, 8.0)]), (True, [(2, 0.7, 4.0)])):
+        at = aseleaf.strip(48, 8, "0.7*exp(-y/4) + 0.3*exp(-y/8)", period=8.0, origin="edge",
+                           start="waves", modes=modes, contact=contact)
+        trajs.append(str(tmp_path / f"{contact}.traj"))
+        aseleaf.relax(at, steps=5, trajectory=trajs[-1], progress=False)
+    example.main([*trajs, "--png", str(tmp_path / "g.png"), "--csv", str(tmp_path / "g.csv")])
+    out = capsys.readouterr().out
+    assert "without contact: E = " in out and "with contact: E = " in out
+    rows = list(csv.DictReader(open(tmp_path / "g.csv")))
+    assert {r["sheet"] for r in rows} == {"without contact", "with contact"}
+    assert len(rows) == 2 * 8 and all(float(r["m3"]) >= 0 for r in rows)
+    assert is_picture(tmp_path / "g.png")
+    edge = {r["sheet"]: r for r in rows if float(r["y"]) == min(float(q["y"]) for q in rows)}
+    top = {m for r in edge.values()
+           for m in sorted(range(1, 9), key=lambda m: float(r[f"m{m}"]))[-2:]}
+    assert f"plotted modes {', '.join(map(str, sorted(top)))} ->" in out
+    with pytest.raises(SystemExit):
+        example.main([*trajs, "--modes", "9"])
+
+
 def test_quick_note_says_when_a_relaxation_stopped_early():
     assert plots.quick_note(True, 6.7e-3, False) == "quick: fmax 6.7e-03, not converged"
     assert plots.quick_note(False, 2e-3, False) == "fmax 2.0e-03, not converged"

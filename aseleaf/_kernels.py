@@ -216,6 +216,20 @@ def neighbour(k, r, t, ny, layers):  # pragma: no cover - numba
 
 # ---------------------------------------------------------------------------
 # The reference: one atom, all its bonds, nearest image on each
+@njit(cache=True, inline="always")
+def nearest_bond(pos, cellx, cc, i, j, s):  # pragma: no cover - numba
+    """u = x_j + s·c − x_i (c = cellx, cc = c·c), then its nearest image along c (cc > 0)."""
+    ux = pos[j, 0] - pos[i, 0] + s * cellx[0]
+    uy = pos[j, 1] - pos[i, 1] + s * cellx[1]
+    uz = pos[j, 2] - pos[i, 2] + s * cellx[2]
+    if cc > 0.0:
+        w = np.round((ux * cellx[0] + uy * cellx[1] + uz * cellx[2]) / cc)
+        ux -= w * cellx[0]
+        uy -= w * cellx[1]
+        uz -= w * cellx[2]
+    return ux, uy, uz
+
+
 # ---------------------------------------------------------------------------
 @njit(cache=True)
 def _atom(pos, cellx, nx, ny, layers, periodic, rest, width, k, r, c,
@@ -235,14 +249,7 @@ def _atom(pos, cellx, nx, ny, layers, periodic, rest, width, k, r, c,
             s = -1 if c2 < 0 else 1
             c2 -= s * nx
         m = (k2 * ny + r2) * nx + c2
-        ux = pos[m, 0] - pos[n, 0] + s * cellx[0]
-        uy = pos[m, 1] - pos[n, 1] + s * cellx[1]
-        uz = pos[m, 2] - pos[n, 2] + s * cellx[2]
-        if cc > 0.0:
-            w = np.round((ux * cellx[0] + uy * cellx[1] + uz * cellx[2]) / cc)
-            ux -= w * cellx[0]
-            uy -= w * cellx[1]
-            uz -= w * cellx[2]
+        ux, uy, uz = nearest_bond(pos, cellx, cc, n, m, s)
         uu = ux * ux + uy * uy + uz * uz
         at = rest_index(tab, kt, rt, dt, ny, layers, width)
         r2b = rest[at] if width == 1 else rest[at + 1 + ct]

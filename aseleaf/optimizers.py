@@ -45,6 +45,8 @@ OPTIMIZERS: dict[str, OptimizerEntry] = {
     "LBFGSB": OptimizerEntry("aseleaf.optimize", "LBFGSB"),
     # L-BFGS in compact form on a preallocated float32 history, in Numba (aseleaf.optimize)
     "LeafLBFGS": OptimizerEntry("aseleaf.optimize", "LeafLBFGS"),
+    # LeafLBFGS far from a minimum, Newton on the exact sparse Hessian near it
+    "LeafNewton": OptimizerEntry("aseleaf.optimize.newton", "LeafNewton"),
 }
 
 

@@ -35,7 +35,7 @@ from ase.optimize.optimize import DEFAULT_MAX_STEPS, OptimizableAtoms, Optimizer
 from ase.utils.abc import Optimizable
 from numba import njit
 
-from ._kernels import max_norm2
+from .._kernels import max_norm2
 
 __all__ = ["OneCallOptimizer", "LBFGSB", "LeafLBFGS"]
 
@@ -82,7 +82,7 @@ class OneCallOptimizer(Optimizer):
 
     def _plain_atoms(self):
         """The Atoms when the optimizable is plain Atoms, unconstrained, under a LeafCalculator."""
-        from .calculator import LeafCalculator
+        from ..calculator import LeafCalculator
 
         opt = self.optimizable
         if type(opt) is OptimizableAtoms and not opt.atoms.constraints and isinstance(

@@ -33,6 +33,8 @@ EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_NOT_CONVERGED = 4
 EXIT_INTERRUPTED = 130
+#: `aseleaf info` finds the Hessian's lowest eigenvalues by default up to this many atoms
+INFO_STABILITY_ATOMS = 20_000
 
 
 class _Parser(argparse.ArgumentParser):
@@ -93,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("info", help="describe an aseleaf trajectory")
     p.add_argument("traj")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--stability", action=argparse.BooleanOptionalAction, default=None,
+                   help="minimum or saddle: the lowest eigenvalues of the Hessian (default: on "
+                        f"for sheets up to {INFO_STABILITY_ATOMS} atoms)")
     p.set_defaults(func=cmd_info)
 
     args = parser.parse_args(argv)
@@ -446,6 +451,13 @@ def cmd_info(args) -> int:
     # contact, overlaps (atoms within 0.5 a of sheet 4 a away at rest), self_intersections
     # (crossing pairs of mid-surface triangles) and self_intersections_far (> 4 a apart at rest)
     info.update({k: v for k, v in contact_report(atoms).items() if not k.startswith("energy")})
+    if args.stability or (args.stability is None and len(atoms) <= INFO_STABILITY_ATOMS):
+        from .stability import stability
+
+        st = stability(atoms, k=3)
+        info.update({"stability": "minimum" if st.minimum else "saddle",
+                     "lambda_min": st.lowest, "lowest_eigenvalues": st.eigenvalues.tolist(),
+                     "lowest_mode": st.lowest_mode(atoms)})
     if args.json:
         print(json.dumps(info, indent=2))
     else:

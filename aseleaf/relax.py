@@ -61,6 +61,10 @@ class RelaxResult:
     atoms: Atoms | None = field(default=None, repr=False)
     history: list[list[float]] = field(default_factory=list, repr=False)
     wall_s_total: float = 0.0
+    #: with ``escape``: the lowest non-rigid eigenvalue of the Hessian at the end (𝒦/a), and
+    #: how many saddles were stepped off on the way
+    lambda_min: float | None = None
+    escapes: int = 0
 
     def todict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -159,6 +163,7 @@ def relax(
     resume: bool = False,
     meta: dict[str, Any] | None = None,
     handle_signals: bool = True,
+    escape: bool = False,
 ) -> RelaxResult:
     """Relax ``atoms`` (its LeafCalculator attached) until every force is below ``fmax``.
 
@@ -203,6 +208,12 @@ def relax(
         resumes to its end at once.
     handle_signals : bool
         SIGINT/SIGTERM stop the run at the next step (``result.interrupted``).
+    escape : bool
+        Once converged, check the state with :func:`aseleaf.stability.stability`; at a
+        saddle, step off along the negative mode (the side of lower energy, atoms
+        moved at most 0.1 a) and relax again, up to :data:`MAX_ESCAPES` times
+        (those runs are not checkpointed). ``lambda_min`` of the result is the
+        lowest non-rigid eigenvalue of the state it ends in.
 
     Returns
     -------
@@ -237,13 +248,47 @@ def relax(
             checkpoint_seconds=checkpoint_seconds, meta=run_meta, progress=progress,
             handle_signals=handle_signals, maxstep=maxstep, saved=saved) as run:
         run.loop(fmax)
-    return RelaxResult(
+    result = RelaxResult(
         energy=float(atoms.get_potential_energy()), fmax=_fmax(atoms.get_forces()),
         steps=int(opt.nsteps), converged=run.converged, wall_s=time.perf_counter() - t0,
         period=float(atoms.cell[0, 0]) if atoms.pbc[0] else None, n_atoms=len(atoms),
         n_bonds=atoms.calc.lattice.n_bonds, optimizer=optimizer, initial=label,
         interrupted=run.stop.requested, atoms=atoms, history=run.history,
         wall_s_total=run.wall_s_total)
+    return _escape(result, fmax, steps, optimizer, progress, handle_signals) if escape else result
+
+
+#: the most saddles ``relax(..., escape=True)`` steps off before it gives up
+MAX_ESCAPES = 5
+
+
+def _escape(result: RelaxResult, fmax: float, steps: int, optimizer: str, progress,
+            handle_signals: bool) -> RelaxResult:
+    """Step off saddles along the negative mode and relax again (``relax(escape=True)``)."""
+    from .stability import stability
+
+    atoms, t0 = result.atoms, time.perf_counter() - result.wall_s
+    for n in range(MAX_ESCAPES + 1):
+        if not result.converged or result.interrupted:
+            break
+        st = stability(atoms, k=1)
+        result.lambda_min, result.escapes = st.lowest, n
+        if st.minimum or n == MAX_ESCAPES:
+            break
+        mode = st.modes[0]
+        step = 0.1 * atoms.calc.parameters["sheet"].get("a", 1.0) / np.abs(mode).max()
+        x0, trials = atoms.positions.copy(), []
+        for sign in (1.0, -1.0):
+            atoms.positions = x0 + sign * step * mode
+            trials.append((atoms.get_potential_energy(), sign))
+        atoms.positions = x0 + min(trials)[1] * step * mode
+        done = result.steps
+        result = relax(atoms, fmax=fmax, steps=max(0, steps - done), optimizer=optimizer,
+                       progress=progress, handle_signals=handle_signals)
+        result.steps += done
+        result.escapes = n + 1
+    result.wall_s = result.wall_s_total = time.perf_counter() - t0
+    return result
 
 
 def diff(a: Any, b: Any, prefix: str = ""):

@@ -9,7 +9,8 @@ Hessian indefinite), and converge quadratically once it is near one (7
 steps from the 1e-4 state to fmax 2e-11). So the cheap L-BFGS steps do the
 descent and Newton the finish; what decides when to switch is whether the
 Hessian is positive definite, tried (one factorisation) whenever fmax is
-below ``newton_fmax`` and the last try is ``retry`` steps back.
+below ``newton_fmax`` and the last try is ``retry`` steps back (twice as many
+after each failed try: a try costs a factorisation).
 
 Each ASE step is one energy and force call, as in LeafLBFGS. In the Newton
 phase a direction is d = −(H + μI)⁻¹g at the last accepted point, μ = shift
@@ -48,10 +49,16 @@ class LeafNewton(LeafLBFGS):
         The smallest μ, relative to 2𝒦/a.
     max_shift : float
         The largest μ (relative) before the run returns to L-BFGS.
+    try_shift : float
+        The μ (relative) of a try from L-BFGS: the Hessian is near enough positive
+        definite when H + μI factors.
     retry : int
-        Steps after a failed try before the next.
+        Steps after a failed try before the next; each further failure doubles them.
     newton_maxls : int
         Shrinks of a Newton step before μ is raised.
+    cg_maxiter : int
+        Conjugate-gradient iterations on the kept factor before a new one (0: factor
+        at every Newton step).
     solver : str or None
         The sparse Cholesky back end (:mod:`aseleaf.cholesky`); None: the fastest installed.
     memory, maxstep, alpha, c1, maxls, history, restart, logfile, trajectory, **kwargs
@@ -59,18 +66,23 @@ class LeafNewton(LeafLBFGS):
     """
 
     defaults = {**LeafLBFGS.defaults, "newton_fmax": 1e-2, "shift": 1e-9, "max_shift": 1e-3,
-                "retry": 500, "newton_maxls": 8}
+                "retry": 50, "newton_maxls": 8, "cg_maxiter": 8,
+                "try_shift": 1e-6}
 
     def __init__(self, atoms, restart=None, logfile="-", trajectory=None,
                  newton_fmax: float | None = None, shift: float | None = None,
                  max_shift: float | None = None, retry: int | None = None,
-                 newton_maxls: int | None = None, solver: str | None = None, **kwargs):
+                 newton_maxls: int | None = None, cg_maxiter: int | None = None,
+                 try_shift: float | None = None,
+                 solver: str | None = None, **kwargs):
         d = self.defaults
         self.newton_fmax = float(d["newton_fmax"] if newton_fmax is None else newton_fmax)
         self.shift = float(d["shift"] if shift is None else shift)
         self.max_shift = float(d["max_shift"] if max_shift is None else max_shift)
         self.retry = int(d["retry"] if retry is None else retry)
         self.newton_maxls = int(d["newton_maxls"] if newton_maxls is None else newton_maxls)
+        self.cg_maxiter = int(d["cg_maxiter"] if cg_maxiter is None else cg_maxiter)
+        self.try_shift = float(d["try_shift"] if try_shift is None else try_shift)
         if not (0 < self.shift <= self.max_shift) or self.newton_fmax < 0 or self.retry < 0:
             raise ValueError("need 0 < shift ≤ max_shift, newton_fmax ≥ 0 and retry ≥ 0; got "
                              f"{self.shift}, {self.max_shift}, {self.newton_fmax}, {self.retry}")
@@ -84,10 +96,14 @@ class LeafNewton(LeafLBFGS):
         super().initialize()
         self.phase = 0              # 0: L-BFGS, 1: Newton
         self.mu = 0.0               # the shift of the last Newton direction (relative)
-        self.next_try = 0           # the step from which a Newton phase may be tried
+        self.next_try = 0           # the step from which a Newton phase may be tried,
+        self.gap = self.retry       # and the steps from a failed try to the next
         self.newton_steps = 0       # Newton directions taken
         self.factorizations = 0     # factorisations, failed ones included
         self.fallbacks = 0          # returns from Newton to L-BFGS
+        self.cg_solves = 0          # Newton directions by CG on the kept factor
+        self.x_f = np.zeros_like(self.x0)  # where the kept factor was made, with shift mu_f
+        self.mu_f = 0.0
 
     # -- the Hessian ---------------------------------------------------------------
     def _hessian_available(self) -> bool:
@@ -121,22 +137,38 @@ class LeafNewton(LeafLBFGS):
             return False
         if self.phase == 1:
             return True
-        return (self.nsteps >= self.next_try
-                and np.sqrt(max_norm2(self.g0)) < self.newton_fmax)
+        return self.nsteps >= self.next_try and np.sqrt(max_norm2(self.g0)) < self.newton_fmax
 
-    def _newton_direction(self, mu: float) -> bool:
-        """A Newton trial from x₀ with the smallest μ ≥ ``mu`` that factors; False: none."""
-        h = self._hessian_at(self.x0)
-        scale = self._stiffness()
+    def _newton_direction(self, mu: float, fresh: bool = False) -> bool:
+        """A Newton trial from x₀ with the smallest μ ≥ ``mu`` that factors; False: none.
+
+        Unless ``fresh``, the system is first solved by conjugate gradients
+        preconditioned by the factor kept from an earlier point (at most
+        ``cg_maxiter`` iterations, to a residual min(0.1, √fmax) of |g|); only
+        when that fails is H(x₀) + μI factored anew.
+        """
         mu = max(mu, self.shift)
-        while True:
-            self.factorizations += 1
-            if self._solver.factor(h, mu * scale):
-                break
-            mu *= 10.0
-            if mu > self.max_shift:
-                return self._leave_newton()
-        d = -self._solver.solve(self.g0)
+        scale = self._stiffness()
+        d = None
+        if not fresh and self.phase == 1 and self.cg_maxiter > 0 and self._factor_ready():
+            h = self._hessian_at(self.x0)
+            tol = min(0.1, float(np.sqrt(np.sqrt(max_norm2(self.g0)))))
+            d = _pcg(h, mu * scale, -self.g0, self._solver.solve, tol, self.cg_maxiter)
+            self.cg_solves += d is not None
+        if d is None:
+            h = self._hessian_at(self.x0)
+            if self.phase == 0:  # a try: one factorisation tells whether H is near PD
+                mu = max(mu, self.try_shift)
+            while True:
+                self.factorizations += 1
+                if self._solver.factor(h, mu * scale):
+                    break
+                mu *= 10.0
+                if mu > self.max_shift or self.phase == 0:
+                    return self._leave_newton()
+            self.x_f[:] = self.x0
+            self.mu_f = mu
+            d = -self._solver.solve(self.g0)
         dg = float(d @ self.g0)
         if not dg < 0:
             return self._leave_newton()
@@ -150,13 +182,25 @@ class LeafNewton(LeafLBFGS):
         self.searching, self.nls = True, 0
         return True
 
+    def _factor_ready(self) -> bool:
+        """Whether the kept factor (of H(x_f) + μ_f I) is there, rebuilt after a resume."""
+        if self._solver.ok:
+            return True
+        if not self.mu_f > 0:
+            return False
+        self.factorizations += 1
+        return self._solver.factor(self._hessian_at(self.x_f), self.mu_f * self._stiffness())
+
     def _leave_newton(self) -> bool:
         """Back to (or on with) L-BFGS; a history dropped in the Newton phase starts afresh."""
         if self.phase == 1:
             self.fallbacks += 1
             self.k = 0
+            self.gap = self.retry
+        else:
+            self.gap *= 2  # a failed try: wait twice as long for the next
         self.phase = 0
-        self.next_try = self.nsteps + self.retry
+        self.next_try = self.nsteps + self.gap
         return False
 
     def _accept(self, f: float, g: np.ndarray, pair: bool) -> None:
@@ -167,8 +211,33 @@ class LeafNewton(LeafLBFGS):
     def _shrink(self, f: float, g: np.ndarray) -> None:
         if self.phase == 1 and self.nls + 1 > self.newton_maxls:
             self.nls = 0
-            if self._newton_direction(10.0 * self.mu):
+            if self._newton_direction(10.0 * self.mu, fresh=True):
                 return
             super()._direction()
             return
         super()._shrink(f, g)
+
+
+def _pcg(h, beta: float, b: np.ndarray, precondition, tol: float, maxiter: int):
+    """x with |(h + βI)x − b| ≤ tol·|b| by preconditioned CG; None if it does not get
+    there in ``maxiter`` iterations or meets a direction of non-positive curvature."""
+    x = np.zeros_like(b)
+    r = b.copy()
+    z = precondition(r)
+    p = z.copy()
+    rz = float(r @ z)
+    bound = tol * float(np.linalg.norm(b))
+    for _ in range(maxiter):
+        q = h @ p + beta * p
+        curvature = float(p @ q)
+        if not curvature > 0:
+            return None
+        alpha = rz / curvature
+        x += alpha * p
+        r -= alpha * q
+        if np.linalg.norm(r) <= bound:
+            return x
+        z = precondition(r)
+        rz, rz_old = float(r @ z), rz
+        p = z + (rz / rz_old) * p
+    return None

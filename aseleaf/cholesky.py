@@ -19,6 +19,7 @@ factor unusable until the next success; the caller raises β.
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import numpy as np
@@ -53,14 +54,23 @@ class Cholesky:
         self.factorizations = self.analyses = 0
 
     def factor(self, a: sp.spmatrix, beta: float = 0.0) -> bool:
-        """Factor a + βI (a symmetric, CSR or CSC); True when it is positive definite."""
+        """Factor a + βI (a symmetric, CSR or CSC); True when it is positive definite.
+
+        BLAS may use every core here, whatever limit the caller set for its own
+        small vector operations (:func:`aseleaf.relax` holds BLAS to one thread):
+        the supernodal factorisation is dense-matrix work (measured: 80 ms on 2
+        threads against 190 ms on one for the quick Fig. `Membrane_setup` sheet).
+        """
+        from threadpoolctl import threadpool_limits
+
         a = a if sp.isspmatrix_csc(a) else sp.csc_matrix(
             (a.data, a.indices, a.indptr), shape=a.shape)  # symmetric: CSR of a is CSC of aᵀ
         self.factorizations += 1
         self.ok = False
-        if self.backend == "cholmod":
-            return self._cholmod(a, float(beta))
-        return self._superlu(a, float(beta))
+        with threadpool_limits(limits=os.cpu_count() or 1, user_api="blas"):
+            if self.backend == "cholmod":
+                return self._cholmod(a, float(beta))
+            return self._superlu(a, float(beta))
 
     def _cholmod(self, a: sp.csc_matrix, beta: float) -> bool:
         from sksparse.cholmod import CholmodNotPositiveDefiniteError, analyze

@@ -148,7 +148,7 @@ def cmd_relax(args) -> int:
     summary["mesh"] = str(export(atoms, out / "leaf.glb"))
     write_json_atomic(paths["summary.json"], summary)
     last = ([cfg.relax, *cfg.stages])[summary.get("stage", 0)]
-    print(f"{summary['status']}: energy {summary['energy']:.6f} K a^3  "
+    print(f"{summary['status']}: energy {summary['energy']:.10f} K a^3  "
           f"fmax {summary.get('fmax', float('nan')):.2e} (target {last['fmax']:g})  "
           + (f"stage {summary['stage']} of {len(cfg.stages)}: " if cfg.stages else "")
           + f"steps {summary.get('steps', '?')} of {last['steps']}"

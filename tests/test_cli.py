@@ -257,3 +257,19 @@ def test_relax_runs_the_stages_of_a_config_in_order(tmp_path, capsys):
     again = json.loads((out / "summary.json").read_text())
     assert again["energy"] == summary["energy"] and again["steps"] == summary["steps"]
     assert [s["steps"] for s in again["stages"]] == [s["steps"] for s in summary["stages"]]
+
+
+def test_readme_main_job_prints_the_minimum_to_ten_digits(tmp_path, capsys):
+    """README's main job (examples/strip_comparison.toml): LeafNewton to fmax 1e-8 ends at
+    the minimum, E = 1.3032479371 (README quotes these 10 digits); two runs here agree to
+    2e-15, so 5e-11 is the rounding of the last quoted digit, not a tolerance for drift."""
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parents[1] / "examples" / "strip_comparison.toml"
+    assert main(["relax", str(config), "--out", str(tmp_path / "mj"), "--quiet"]) == 0
+    out, _ = capsys.readouterr()
+    assert out.startswith("converged: energy 1.3032479371 K a^3")
+    summary = json.loads((tmp_path / "mj" / "summary.json").read_text())
+    assert abs(summary["energy"] - 1.3032479371) < 5e-11 and summary["fmax"] < 1e-8
+    assert summary["steps"] <= 20
+    assert "1.3032479371" in (config.parents[1] / "README.md").read_text()

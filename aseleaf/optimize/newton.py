@@ -32,7 +32,11 @@ import numpy as np
 from .._kernels import max_norm2
 from . import LeafLBFGS, _trial
 
-__all__ = ["LeafNewton"]
+__all__ = ["LeafNewton", "DESCENTS"]
+
+#: how LeafNewton descends before its Newton phase: LeafLBFGS's steps, or steps preconditioned
+#: by a factor of the projected Hessian (slower, and on Fig. Membrane_setup into lower minima)
+DESCENTS = ("lbfgs", "projected")
 
 
 class LeafNewton(LeafLBFGS):
@@ -59,6 +63,12 @@ class LeafNewton(LeafLBFGS):
     cg_maxiter : int
         Conjugate-gradient iterations on the kept factor before a new one (0: factor
         at every Newton step).
+    descent : str
+        ``"lbfgs"``: LeafLBFGS's steps until the Newton phase; ``"projected"``: steps
+        −(H⁺ + μI)⁻¹g, H⁺ the Hessian with each bond's negative curvature clamped
+        (:func:`aseleaf.hessian.hessian` ``project=True``), whose factor is made anew
+        every ``refresh`` steps and when a step on an older one fails, each step
+        moving no atom more than ``descent_maxstep``.
     solver : str or None
         The sparse Cholesky back end (:mod:`aseleaf.cholesky`); None: the fastest installed.
     memory, maxstep, alpha, c1, maxls, history, restart, logfile, trajectory, **kwargs
@@ -67,13 +77,15 @@ class LeafNewton(LeafLBFGS):
 
     defaults = {**LeafLBFGS.defaults, "newton_fmax": 1e-2, "shift": 1e-9, "max_shift": 1e-3,
                 "retry": 50, "newton_maxls": 8, "cg_maxiter": 8,
-                "try_shift": 1e-6}
+                "try_shift": 1e-6, "descent": "lbfgs", "refresh": 30,
+                "descent_maxstep": 0.5}
 
     def __init__(self, atoms, restart=None, logfile="-", trajectory=None,
                  newton_fmax: float | None = None, shift: float | None = None,
                  max_shift: float | None = None, retry: int | None = None,
                  newton_maxls: int | None = None, cg_maxiter: int | None = None,
-                 try_shift: float | None = None,
+                 try_shift: float | None = None, descent: str | None = None,
+                 refresh: int | None = None, descent_maxstep: float | None = None,
                  solver: str | None = None, **kwargs):
         d = self.defaults
         self.newton_fmax = float(d["newton_fmax"] if newton_fmax is None else newton_fmax)
@@ -83,12 +95,23 @@ class LeafNewton(LeafLBFGS):
         self.newton_maxls = int(d["newton_maxls"] if newton_maxls is None else newton_maxls)
         self.cg_maxiter = int(d["cg_maxiter"] if cg_maxiter is None else cg_maxiter)
         self.try_shift = float(d["try_shift"] if try_shift is None else try_shift)
+        self.descent = str(d["descent"] if descent is None else descent)
+        self.refresh = int(d["refresh"] if refresh is None else refresh)
+        self.descent_maxstep = float(d["descent_maxstep"] if descent_maxstep is None
+                                     else descent_maxstep)
+        if self.descent not in DESCENTS:
+            raise ValueError(f"descent must be one of {', '.join(DESCENTS)}, not "
+                             f"{self.descent!r}")
+        if self.refresh < 1 or not self.descent_maxstep > 0:
+            raise ValueError(f"refresh must be ≥ 1 and descent_maxstep > 0, got {self.refresh}"
+                             f", {self.descent_maxstep}")
         if not (0 < self.shift <= self.max_shift) or self.newton_fmax < 0 or self.retry < 0:
             raise ValueError("need 0 < shift ≤ max_shift, newton_fmax ≥ 0 and retry ≥ 0; got "
                              f"{self.shift}, {self.max_shift}, {self.newton_fmax}, {self.retry}")
         from ..cholesky import Cholesky
 
         self._solver = Cholesky(solver)
+        self._projected_solver = Cholesky(solver)
         super().__init__(atoms, restart=restart, logfile=logfile, trajectory=trajectory,
                          **kwargs)
 
@@ -104,12 +127,16 @@ class LeafNewton(LeafLBFGS):
         self.cg_solves = 0          # Newton directions by CG on the kept factor
         self.x_f = np.zeros_like(self.x0)  # where the kept factor was made, with shift mu_f
         self.mu_f = 0.0
+        self.projected_steps = 0    # directions of the projected descent
+        self.x_p = np.zeros_like(self.x0)  # where its factor was made, with shift mu_p,
+        self.mu_p = 0.0
+        self.since_p = 0            # and the directions taken with it since
 
     # -- the Hessian ---------------------------------------------------------------
     def _hessian_available(self) -> bool:
         return self._plain_atoms() is not None
 
-    def _hessian_at(self, x: np.ndarray):
+    def _hessian_at(self, x: np.ndarray, project: bool = False):
         from ..hessian import bond_pattern, hessian
 
         atoms = self.optimizable.atoms
@@ -118,7 +145,7 @@ class LeafNewton(LeafLBFGS):
         if pattern is None or pattern.n_atoms != len(atoms):
             pattern = self._hessian_pattern = bond_pattern(calc.lattice)
             self._hessian_data = pattern.empty()
-        return hessian(calc, atoms, pattern=pattern, out=self._hessian_data,
+        return hessian(calc, atoms, project=project, pattern=pattern, out=self._hessian_data,
                        positions=x.reshape(-1, 3))
 
     def _stiffness(self) -> float:
@@ -130,7 +157,45 @@ class LeafNewton(LeafLBFGS):
         if self._newton_ready() and self._newton_direction(self.mu if self.phase else
                                                            self.shift):
             return
+        if self.descent == "projected" and self._hessian_available():
+            self._projected_direction()
+            return
         super()._direction(new)
+
+    def _projected_direction(self, refresh: bool = False) -> None:
+        """d = −(H⁺ + μI)⁻¹g₀ with the factor of the projected Hessian H⁺ at x_p, made anew
+        every ``refresh`` directions (or when asked); atoms move at most ``descent_maxstep``."""
+        scale = self._stiffness()
+        solver = self._projected_solver
+        if refresh or self.since_p >= self.refresh or not self._projected_ready():
+            h = self._hessian_at(self.x0, project=True)
+            mu = self.shift
+            while True:
+                self.factorizations += 1
+                if solver.factor(h, mu * scale):
+                    break
+                mu *= 10.0
+            self.x_p[:] = self.x0
+            self.mu_p, self.since_p = mu, 0
+        self.since_p += 1
+        self.projected_steps += 1
+        self.d[:] = -solver.solve(self.g0)
+        self.dg0 = float(self.d @ self.g0)
+        self.k = 0
+        longest = float(np.sqrt(max_norm2(self.d)))
+        self.stp = min(1.0, self.descent_maxstep / longest) if longest > 0 else 1.0
+        _trial(self.x0, self.d, self.stp, self.x)
+        self.searching, self.nls = True, 0
+
+    def _projected_ready(self) -> bool:
+        """Whether the projected factor of x_p is there, rebuilt after a resume."""
+        if self._projected_solver.ok:
+            return True
+        if not self.mu_p > 0:
+            return False
+        self.factorizations += 1
+        return self._projected_solver.factor(self._hessian_at(self.x_p, project=True),
+                                             self.mu_p * self._stiffness())
 
     def _newton_ready(self) -> bool:
         if not self._hessian_available():
@@ -209,6 +274,10 @@ class LeafNewton(LeafLBFGS):
         super()._accept(f, g, pair)
 
     def _shrink(self, f: float, g: np.ndarray) -> None:
+        if self.phase == 0 and self.descent == "projected" and self.nls == 0 \
+                and self.since_p > 1:  # a stale factor's step failed: refresh it here
+            self._projected_direction(refresh=True)
+            return
         if self.phase == 1 and self.nls + 1 > self.newton_maxls:
             self.nls = 0
             if self._newton_direction(10.0 * self.mu, fresh=True):

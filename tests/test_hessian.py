@@ -145,3 +145,88 @@ def test_flat_sheet_at_rest_is_psd_with_only_rigid_zero_modes(kw, zero):
     assert w.min() >= -1e-12 * w.max()
     assert (w < 1e-9 * w.max()).sum() == zero
     assert w[zero] > 1e-4 * w.max()
+
+
+def _cell_gradient_fd(at, h=1e-6):
+    """∂E/∂c for the period vector c = cell[0], by central differences of the energy."""
+    out = np.zeros(3)
+    for k in range(3):
+        e = []
+        for sign in (1, -1):
+            b = at.copy()
+            b.calc = at.calc
+            cell = b.cell.array.copy()
+            cell[0, k] += sign * h
+            b.cell = cell
+            e.append(b.get_potential_energy())
+        out[k] = (e[0] - e[1]) / (2 * h)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["periodic", "metric_of_x", "contact"])
+def test_hessian_with_cell_rows_matches_central_differences(kind):
+    """With the period vector c = cell[0] as a node: ∂E/∂c against differences of the
+    energy in the cell (to 1e-7 of its size), and H·v over (x, c) against differences
+    of (−F, ∂E/∂c) (rel ≤ 1e-6). The folded strip is moved so that its fold straddles
+    the seam: bonds and contact pairs then cross the period."""
+    from aseleaf.hessian import hessian_with_cell
+
+    at = _sheet(kind)
+    if kind == "contact":
+        at.positions[:, 0] += 12.0
+        at.wrap()
+        at.get_forces()
+        i_p, j_p, n_p = at.calc.contact_term.pairs(at.positions, at.cell[0])
+        u = at.positions[j_p] + n_p[:, None] * at.cell[0] - at.positions[i_p]
+        assert np.any(n_p[(u**2).sum(1) < 1.0] != 0)  # active pairs across the period
+    n, x0, c0 = len(at), at.positions.copy(), at.cell[0].copy()
+    h, g_c = hessian_with_cell(at.calc, x0, c0)
+    fd = _cell_gradient_fd(at)
+    assert np.abs(g_c - fd).max() <= 1e-7 * np.abs(fd).max()
+    assert abs(h - h.T).max() <= 1e-15 * abs(h).max()
+    np.testing.assert_allclose(h[:3 * n, :3 * n].toarray(), hessian(at.calc, at).toarray(),
+                               rtol=0, atol=1e-14 * abs(h).max())  # the same sums, regrouped
+
+    def grad(v, step):
+        pos, c = x0 + step * v[:3 * n].reshape(-1, 3), c0 + step * v[3 * n:]
+        b = at.copy()
+        b.calc = at.calc
+        b.positions = pos
+        cell = b.cell.array.copy()
+        cell[0] = c
+        b.cell = cell
+        return np.concatenate([-b.get_forces().ravel(), hessian_with_cell(at.calc, pos, c)[1]])
+
+    v = np.random.default_rng(3).standard_normal(3 * n + 3)
+    fd = (grad(v, 1e-5) - grad(v, -1e-5)) / 2e-5
+    assert np.linalg.norm(h @ v - fd) <= 1e-6 * np.linalg.norm(fd)
+
+
+def test_frechet_hessian_matches_central_differences_of_the_filter_forces():
+    """In FrechetCellFilter's own coordinates (positions in the original cell, U = f·log(N F)),
+    at a stretched period: H·v against differences of −filter.get_forces() (rel ≤ 1e-6),
+    and unit rows for the eight masked cell coordinates."""
+    from ase.filters import FrechetCellFilter
+
+    from aseleaf.hessian import frechet_hessian, frechet_period_only
+
+    at = _sheet("metric_of_x")
+    n = len(at)
+    filt = FrechetCellFilter(at, mask=[1, 0, 0, 0, 0, 0])
+    assert frechet_period_only(filt)
+    assert not frechet_period_only(FrechetCellFilter(at.copy()))  # the whole cell: not covered
+    x = filt.get_positions().ravel().copy()
+    x[3 * n] += 0.05 * filt.exp_cell_factor
+    filt.set_positions(x.reshape(-1, 3))
+
+    def grad(y):
+        filt.set_positions(y.reshape(-1, 3))
+        return -filt.get_forces().ravel().copy()
+
+    h = frechet_hessian(filt, grad(x), x=x)
+    assert h.shape == (3 * n + 9, 3 * n + 9) and abs(h - h.T).max() == 0.0
+    v = np.random.default_rng(4).standard_normal(3 * n + 9)
+    v[3 * n + 1:] = 0.0
+    fd = (grad(x + 1e-5 * v) - grad(x - 1e-5 * v)) / 2e-5
+    assert np.linalg.norm(h @ v - fd) <= 1e-6 * np.linalg.norm(fd)
+    np.testing.assert_array_equal(h[3 * n + 1:, 3 * n + 1:].toarray(), np.eye(8))

@@ -123,13 +123,25 @@ def test_resumed_relax_follows_the_uninterrupted_one_through_the_newton_phase(tm
     np.testing.assert_array_equal(again.positions, ref.positions)
 
 
-def test_a_filter_runs_as_leaf_lbfgs():
-    """The free period (FrechetCellFilter) has no Hessian rows yet: no Newton phase."""
+def test_free_period_gets_the_newton_phase_through_frechet_cell_filter():
+    """With λ free (FrechetCellFilter, mask xx) the Newton phase uses the filter's own
+    Hessian (aseleaf.hessian.frechet_hessian): fmax 1e-10 with the stress gone."""
+    from ase.filters import FrechetCellFilter
+
+    at = aseleaf.strip(12, 4, "1 - y/25", period=10.0, noise=0.02, seed=1)
+    opt = LeafNewton(FrechetCellFilter(at, mask=[1, 0, 0, 0, 0, 0]), logfile=None)
+    assert opt.run(fmax=1e-10, steps=3000)
+    assert opt.newton_steps > 0 and opt.nsteps < 400
+    assert abs(at.get_stress()[0]) * at.get_volume() < 1e-8
+    assert at.cell[0, 0] == pytest.approx(12.00208482, abs=1e-7)
+
+
+def test_other_filters_run_as_leaf_lbfgs():
     from ase.filters import FrechetCellFilter
 
     at = _strip()
-    opt = LeafNewton(FrechetCellFilter(at, mask=[1, 0, 0, 0, 0, 0]), logfile=None)
-    opt.run(fmax=1e-12, steps=40)
+    opt = LeafNewton(FrechetCellFilter(at), logfile=None)  # the whole cell: no Hessian rows
+    opt.run(fmax=1e-12, steps=30)
     assert opt.newton_steps == 0 and opt.factorizations == 0
 
 

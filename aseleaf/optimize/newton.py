@@ -44,9 +44,10 @@ class LeafNewton(LeafLBFGS):
 
     Parameters
     ----------
-    atoms : Atoms with a LeafCalculator
-        Plain Atoms (no constraints, no filter) get the Newton phase; anything
-        else runs as LeafLBFGS.
+    atoms : Atoms with a LeafCalculator, or a filter of them
+        Plain Atoms (no constraints) and ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0,
+        0, 0])`` (the free period, :func:`aseleaf.hessian.frechet_hessian`) get the
+        Newton phase; anything else runs as LeafLBFGS.
     newton_fmax : float
         Below this fmax a Newton phase is tried.
     shift : float
@@ -126,30 +127,46 @@ class LeafNewton(LeafLBFGS):
         self.fallbacks = 0          # returns from Newton to L-BFGS
         self.cg_solves = 0          # Newton directions by CG on the kept factor
         self.x_f = np.zeros_like(self.x0)  # where the kept factor was made, with shift mu_f
+        self.g_f = np.zeros_like(self.x0)  # and the gradient there (a filter's Hessian has it)
         self.mu_f = 0.0
         self.projected_steps = 0    # directions of the projected descent
         self.x_p = np.zeros_like(self.x0)  # where its factor was made, with shift mu_p,
+        self.g_p = np.zeros_like(self.x0)
         self.mu_p = 0.0
         self.since_p = 0            # and the directions taken with it since
 
     # -- the Hessian ---------------------------------------------------------------
     def _hessian_available(self) -> bool:
-        return self._plain_atoms() is not None
+        """Plain Atoms, or a FrechetCellFilter that frees the period alone."""
+        from ..hessian import frechet_period_only
 
-    def _hessian_at(self, x: np.ndarray, project: bool = False):
-        from ..hessian import bond_pattern, hessian
+        if self._plain_atoms() is not None:
+            return True
+        target = getattr(self.optimizable, "filterobj", None)
+        return frechet_period_only(target) and isinstance(
+            getattr(target.atoms, "calc", None), _leaf_calculator())
 
-        atoms = self.optimizable.atoms
-        calc = atoms.calc
+    def _hessian_at(self, x: np.ndarray, g: np.ndarray, project: bool = False):
+        """The Hessian at x (gradient g there) in the optimizer's coordinates."""
+        from ..hessian import bond_pattern, frechet_hessian, hessian
+
+        atoms = self._plain_atoms()
+        filt = self.optimizable.filterobj if atoms is None else None
+        atoms = atoms if filt is None else filt.atoms
         pattern = getattr(self, "_hessian_pattern", None)
-        if pattern is None or pattern.n_atoms != len(atoms):
-            pattern = self._hessian_pattern = bond_pattern(calc.lattice)
+        if pattern is None or pattern.n_atoms != len(atoms) or pattern.cell != (filt is not None):
+            pattern = self._hessian_pattern = bond_pattern(atoms.calc.lattice,
+                                                           cell=filt is not None)
             self._hessian_data = pattern.empty()
-        return hessian(calc, atoms, project=project, pattern=pattern, out=self._hessian_data,
-                       positions=x.reshape(-1, 3))
+        if filt is not None:
+            return frechet_hessian(filt, g, x=x, project=project, pattern=pattern,
+                                   out=self._hessian_data)
+        return hessian(atoms.calc, atoms, project=project, pattern=pattern,
+                       out=self._hessian_data, positions=x.reshape(-1, 3))
 
     def _stiffness(self) -> float:
-        p = self.optimizable.atoms.calc.parameters
+        target = getattr(self.optimizable, "filterobj", None)
+        p = (self.optimizable.atoms if target is None else target.atoms).calc.parameters
         return 2.0 * p["K"] / p["sheet"].get("a", 1.0)
 
     # -- directions ----------------------------------------------------------------
@@ -168,7 +185,7 @@ class LeafNewton(LeafLBFGS):
         scale = self._stiffness()
         solver = self._projected_solver
         if refresh or self.since_p >= self.refresh or not self._projected_ready():
-            h = self._hessian_at(self.x0, project=True)
+            h = self._hessian_at(self.x0, self.g0, project=True)
             mu = self.shift
             while True:
                 self.factorizations += 1
@@ -176,6 +193,7 @@ class LeafNewton(LeafLBFGS):
                     break
                 mu *= 10.0
             self.x_p[:] = self.x0
+            self.g_p[:] = self.g0
             self.mu_p, self.since_p = mu, 0
         self.since_p += 1
         self.projected_steps += 1
@@ -194,7 +212,7 @@ class LeafNewton(LeafLBFGS):
         if not self.mu_p > 0:
             return False
         self.factorizations += 1
-        return self._projected_solver.factor(self._hessian_at(self.x_p, project=True),
+        return self._projected_solver.factor(self._hessian_at(self.x_p, self.g_p, project=True),
                                              self.mu_p * self._stiffness())
 
     def _newton_ready(self) -> bool:
@@ -216,12 +234,12 @@ class LeafNewton(LeafLBFGS):
         scale = self._stiffness()
         d = None
         if not fresh and self.phase == 1 and self.cg_maxiter > 0 and self._factor_ready():
-            h = self._hessian_at(self.x0)
+            h = self._hessian_at(self.x0, self.g0)
             tol = min(0.1, float(np.sqrt(np.sqrt(max_norm2(self.g0)))))
             d = _pcg(h, mu * scale, -self.g0, self._solver.solve, tol, self.cg_maxiter)
             self.cg_solves += d is not None
         if d is None:
-            h = self._hessian_at(self.x0)
+            h = self._hessian_at(self.x0, self.g0)
             if self.phase == 0:  # a try: one factorisation tells whether H is near PD
                 mu = max(mu, self.try_shift)
             while True:
@@ -232,6 +250,7 @@ class LeafNewton(LeafLBFGS):
                 if mu > self.max_shift or self.phase == 0:
                     return self._leave_newton()
             self.x_f[:] = self.x0
+            self.g_f[:] = self.g0
             self.mu_f = mu
             d = -self._solver.solve(self.g0)
         dg = float(d @ self.g0)
@@ -254,7 +273,8 @@ class LeafNewton(LeafLBFGS):
         if not self.mu_f > 0:
             return False
         self.factorizations += 1
-        return self._solver.factor(self._hessian_at(self.x_f), self.mu_f * self._stiffness())
+        return self._solver.factor(self._hessian_at(self.x_f, self.g_f),
+                                   self.mu_f * self._stiffness())
 
     def _leave_newton(self) -> bool:
         """Back to (or on with) L-BFGS; a history dropped in the Newton phase starts afresh."""
@@ -262,8 +282,8 @@ class LeafNewton(LeafLBFGS):
             self.fallbacks += 1
             self.k = 0
             self.gap = self.retry
-        else:
-            self.gap *= 2  # a failed try: wait twice as long for the next
+        elif self.descent == "lbfgs":
+            self.gap *= 2  # a failed try: wait twice as long (a projected step costs more)
         self.phase = 0
         self.next_try = self.nsteps + self.gap
         return False
@@ -310,3 +330,9 @@ def _pcg(h, beta: float, b: np.ndarray, precondition, tol: float, maxiter: int):
         rz, rz_old = float(r @ z), rz
         p = z + (rz / rz_old) * p
     return None
+
+
+def _leaf_calculator():
+    from ..calculator import LeafCalculator
+
+    return LeafCalculator

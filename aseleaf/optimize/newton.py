@@ -57,8 +57,9 @@ class LeafNewton(LeafLBFGS):
     try_shift : float
         The μ (relative) of a try from L-BFGS: the Hessian is near enough positive
         definite when H + μI factors.
-    retry : int
+    retry : int or None
         Steps after a failed try before the next; each further failure doubles them.
+        None: max(50, N/100) for N atoms (a factorisation grows faster than a step).
     newton_maxls : int
         Shrinks of a Newton step before μ is raised.
     cg_maxiter : int
@@ -77,7 +78,7 @@ class LeafNewton(LeafLBFGS):
     """
 
     defaults = {**LeafLBFGS.defaults, "newton_fmax": 1e-2, "shift": 1e-9, "max_shift": 1e-3,
-                "retry": 50, "newton_maxls": 8, "cg_maxiter": 8,
+                "retry": None, "newton_maxls": 8, "cg_maxiter": 8,
                 "try_shift": 1e-6, "descent": "lbfgs", "refresh": 30,
                 "descent_maxstep": 0.5}
 
@@ -92,7 +93,7 @@ class LeafNewton(LeafLBFGS):
         self.newton_fmax = float(d["newton_fmax"] if newton_fmax is None else newton_fmax)
         self.shift = float(d["shift"] if shift is None else shift)
         self.max_shift = float(d["max_shift"] if max_shift is None else max_shift)
-        self.retry = int(d["retry"] if retry is None else retry)
+        self.retry = None if retry is None else int(retry)  # None: set by the size, below
         self.newton_maxls = int(d["newton_maxls"] if newton_maxls is None else newton_maxls)
         self.cg_maxiter = int(d["cg_maxiter"] if cg_maxiter is None else cg_maxiter)
         self.try_shift = float(d["try_shift"] if try_shift is None else try_shift)
@@ -106,7 +107,8 @@ class LeafNewton(LeafLBFGS):
         if self.refresh < 1 or not self.descent_maxstep > 0:
             raise ValueError(f"refresh must be ≥ 1 and descent_maxstep > 0, got {self.refresh}"
                              f", {self.descent_maxstep}")
-        if not (0 < self.shift <= self.max_shift) or self.newton_fmax < 0 or self.retry < 0:
+        if not (0 < self.shift <= self.max_shift) or self.newton_fmax < 0 or (
+                self.retry is not None and self.retry < 0):
             raise ValueError("need 0 < shift ≤ max_shift, newton_fmax ≥ 0 and retry ≥ 0; got "
                              f"{self.shift}, {self.max_shift}, {self.newton_fmax}, {self.retry}")
         from ..cholesky import Cholesky
@@ -121,6 +123,8 @@ class LeafNewton(LeafLBFGS):
         self.phase = 0              # 0: L-BFGS, 1: Newton
         self.mu = 0.0               # the shift of the last Newton direction (relative)
         self.next_try = 0           # the step from which a Newton phase may be tried,
+        if self.retry is None:      # a try costs a factorisation, dearer on larger sheets
+            self.retry = max(50, self.optimizable.ndofs() // 300)
         self.gap = self.retry       # and the steps from a failed try to the next
         self.newton_steps = 0       # Newton directions taken
         self.factorizations = 0     # factorisations, failed ones included

@@ -9,7 +9,19 @@ import os as _os
 # passive waiting, 4,800-atom strip). Set before Numba loads OpenMP.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from . import analytic, contact, continuum, elastica, flower, mesh, metric, plots, starts
+from . import (
+    analytic,
+    contact,
+    continuum,
+    elastica,
+    flower,
+    hessian,
+    mesh,
+    metric,
+    plots,
+    stability,
+    starts,
+)
 from .calculator import LeafCalculator
 from .errors import InputError, RelaxDiverged
 from .io import load
@@ -20,7 +32,8 @@ from .sheet import cylinder, strip
 __version__ = "0.1.0"
 
 __all__ = [
-    "analytic", "contact", "continuum", "elastica", "flower", "mesh", "metric", "plots", "starts",
+    "analytic", "contact", "continuum", "elastica", "flower", "hessian", "mesh", "metric",
+    "plots", "stability", "starts",
     "LeafCalculator", "InputError", "RelaxDiverged", "SheetSpec", "strip", "cylinder", "relax",
     "RelaxResult", "load",
 ]

@@ -69,8 +69,8 @@ class LeafNewton(LeafLBFGS):
         ``"lbfgs"``: LeafLBFGS's steps until the Newton phase; ``"projected"``: steps
         −(H⁺ + μI)⁻¹g, H⁺ the Hessian with each bond's negative curvature clamped
         (:func:`aseleaf.hessian.hessian` ``project=True``), whose factor is made anew
-        every ``refresh`` steps and when a step on an older one fails, each step
-        moving no atom more than ``descent_maxstep``.
+        every ``refresh`` steps and when a step fails on one ``refresh_age`` or more
+        steps old, each step moving no atom more than ``descent_maxstep``.
     solver : str or None
         The sparse Cholesky back end (:mod:`aseleaf.cholesky`); None: the fastest installed.
     memory, maxstep, alpha, c1, maxls, history, restart, logfile, trajectory, **kwargs
@@ -79,7 +79,7 @@ class LeafNewton(LeafLBFGS):
 
     defaults = {**LeafLBFGS.defaults, "newton_fmax": 1e-2, "shift": 1e-9, "max_shift": 1e-3,
                 "retry": None, "newton_maxls": 8, "cg_maxiter": 8,
-                "try_shift": 1e-6, "descent": "lbfgs", "refresh": 30,
+                "try_shift": 1e-6, "descent": "lbfgs", "refresh": 30, "refresh_age": 2,
                 "descent_maxstep": 0.5}
 
     def __init__(self, atoms, restart=None, logfile="-", trajectory=None,
@@ -87,7 +87,8 @@ class LeafNewton(LeafLBFGS):
                  max_shift: float | None = None, retry: int | None = None,
                  newton_maxls: int | None = None, cg_maxiter: int | None = None,
                  try_shift: float | None = None, descent: str | None = None,
-                 refresh: int | None = None, descent_maxstep: float | None = None,
+                 refresh: int | None = None, refresh_age: int | None = None,
+                 descent_maxstep: float | None = None,
                  solver: str | None = None, **kwargs):
         d = self.defaults
         self.newton_fmax = float(d["newton_fmax"] if newton_fmax is None else newton_fmax)
@@ -99,14 +100,15 @@ class LeafNewton(LeafLBFGS):
         self.try_shift = float(d["try_shift"] if try_shift is None else try_shift)
         self.descent = str(d["descent"] if descent is None else descent)
         self.refresh = int(d["refresh"] if refresh is None else refresh)
+        self.refresh_age = int(d["refresh_age"] if refresh_age is None else refresh_age)
         self.descent_maxstep = float(d["descent_maxstep"] if descent_maxstep is None
                                      else descent_maxstep)
         if self.descent not in DESCENTS:
             raise ValueError(f"descent must be one of {', '.join(DESCENTS)}, not "
                              f"{self.descent!r}")
-        if self.refresh < 1 or not self.descent_maxstep > 0:
-            raise ValueError(f"refresh must be ≥ 1 and descent_maxstep > 0, got {self.refresh}"
-                             f", {self.descent_maxstep}")
+        if self.refresh < 1 or self.refresh_age < 1 or not self.descent_maxstep > 0:
+            raise ValueError(f"refresh and refresh_age must be ≥ 1 and descent_maxstep > 0, "
+                             f"got {self.refresh}, {self.refresh_age}, {self.descent_maxstep}")
         if not (0 < self.shift <= self.max_shift) or self.newton_fmax < 0 or (
                 self.retry is not None and self.retry < 0):
             raise ValueError("need 0 < shift ≤ max_shift, newton_fmax ≥ 0 and retry ≥ 0; got "
@@ -299,7 +301,7 @@ class LeafNewton(LeafLBFGS):
 
     def _shrink(self, f: float, g: np.ndarray) -> None:
         if self.phase == 0 and self.descent == "projected" and self.nls == 0 \
-                and self.since_p > 1:  # a stale factor's step failed: refresh it here
+                and self.since_p >= self.refresh_age:  # an old factor's step failed: renew it
             self._projected_direction(refresh=True)
             return
         if self.phase == 1 and self.nls + 1 > self.newton_maxls:

@@ -148,3 +148,17 @@ def test_other_filters_run_as_leaf_lbfgs():
 def test_bad_parameters_are_refused():
     with pytest.raises(ValueError, match="need 0 < shift ≤ max_shift"):
         LeafNewton(_strip(), logfile=None, shift=1.0, max_shift=1e-3)
+
+
+def test_trust_raises_the_shift_instead_of_cutting_the_step():
+    """trust=True: a Newton step longer than maxstep is solved again with 10× μ, so a
+    Newton trial is cut back only when μ has reached max_shift (stp = 1 otherwise)."""
+    at = _strip()
+    opt = LeafNewton(at, logfile=None, trust=True, maxstep=0.05)
+    trials = []
+    for _ in opt.irun(fmax=1e-10, steps=3000):
+        if opt.phase == 1 and opt.nls == 0:
+            trials.append((opt.stp, opt.mu))
+    assert opt.newton_steps > 0 and any(stp == 1.0 for stp, _ in trials)
+    assert all(stp == 1.0 or 10 * mu > opt.max_shift for stp, mu in trials)
+    assert np.sqrt((at.get_forces() ** 2).sum(1).max()) < 1e-10

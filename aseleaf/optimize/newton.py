@@ -57,6 +57,9 @@ class LeafNewton(LeafLBFGS):
     try_shift : float
         The μ (relative) of a try from L-BFGS: the Hessian is near enough positive
         definite when H + μI factors.
+    trust : bool
+        A Newton step longer than ``maxstep`` raises μ (a fresh factor) until it fits,
+        as in Levenberg–Marquardt, instead of being cut back along its direction.
     retry : int or None
         Steps after a failed try before the next; each further failure doubles them.
         None: max(50, N/100) for N atoms (a factorisation grows faster than a step).
@@ -78,15 +81,16 @@ class LeafNewton(LeafLBFGS):
     """
 
     defaults = {**LeafLBFGS.defaults, "newton_fmax": 1e-2, "shift": 1e-9, "max_shift": 1e-3,
-                "retry": None, "newton_maxls": 8, "cg_maxiter": 8,
-                "try_shift": 1e-6, "descent": "lbfgs", "refresh": 30, "refresh_age": 2,
+                "retry": None, "newton_maxls": 8, "cg_maxiter": 8, "try_shift": 1e-6,
+                "trust": False, "descent": "lbfgs", "refresh": 30, "refresh_age": 2,
                 "descent_maxstep": 0.5}
 
     def __init__(self, atoms, restart=None, logfile="-", trajectory=None,
                  newton_fmax: float | None = None, shift: float | None = None,
                  max_shift: float | None = None, retry: int | None = None,
                  newton_maxls: int | None = None, cg_maxiter: int | None = None,
-                 try_shift: float | None = None, descent: str | None = None,
+                 try_shift: float | None = None, trust: bool | None = None,
+                 descent: str | None = None,
                  refresh: int | None = None, refresh_age: int | None = None,
                  descent_maxstep: float | None = None,
                  solver: str | None = None, **kwargs):
@@ -98,6 +102,7 @@ class LeafNewton(LeafLBFGS):
         self.newton_maxls = int(d["newton_maxls"] if newton_maxls is None else newton_maxls)
         self.cg_maxiter = int(d["cg_maxiter"] if cg_maxiter is None else cg_maxiter)
         self.try_shift = float(d["try_shift"] if try_shift is None else try_shift)
+        self.trust = bool(d["trust"] if trust is None else trust)
         self.descent = str(d["descent"] if descent is None else descent)
         self.refresh = int(d["refresh"] if refresh is None else refresh)
         self.refresh_age = int(d["refresh_age"] if refresh_age is None else refresh_age)
@@ -262,11 +267,15 @@ class LeafNewton(LeafLBFGS):
         dg = float(d @ self.g0)
         if not dg < 0:
             return self._leave_newton()
+        longest = float(np.sqrt(max_norm2(d)))
+        if self.trust and longest > self.maxstep and 10.0 * mu <= self.max_shift:
+            # longer than the trust region (maxstep): a larger shift, not a cut step
+            self.phase = 1
+            return self._newton_direction(10.0 * mu, fresh=True)
         self.phase, self.mu, self.k = 1, mu, 0   # the L-BFGS history starts afresh after
         self.newton_steps += 1
         self.d[:] = d
         self.dg0 = dg
-        longest = float(np.sqrt(max_norm2(d)))
         self.stp = min(1.0, self.maxstep / longest) if longest > 0 else 1.0
         _trial(self.x0, self.d, self.stp, self.x)
         self.searching, self.nls = True, 0

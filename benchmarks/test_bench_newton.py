@@ -19,7 +19,7 @@ the end, the Newton and descent counts, the overlapping atoms
 against one energy + forces call, and the lowest six eigenpairs, on the Fig. 1
 sheet (``assembly``, ``stability``).
 
-``python benchmarks/test_bench_newton.py [strip quick full trumpet assembly stability]``
+``python benchmarks/test_bench_newton.py [strip quick full trumpet assembly stability[=STATE]]``
 prints them (default: strip quick assembly); ``python -m pytest
 benchmarks/test_bench_newton.py`` runs strip and quick under pytest-benchmark.
 """
@@ -172,14 +172,28 @@ def assembly(repeat: int = 20) -> dict:
             "nnz": pattern.nnz}
 
 
-def stability_fig1() -> dict:
-    """The lowest six eigenpairs of the Hessian of the Fig. 1 sheet (its waves start)."""
+def stability_fig1(state: str | None = None) -> dict:
+    """The lowest six eigenpairs of the Hessian of the relaxed Fig. 1 sheet: positions from
+    ``state`` (a .npy of positions or a trajectory), else LeafLBFGS's fmax 1e-4 state from
+    the waves start (the figure's run, ~5 min)."""
     from aseleaf.stability import stability
 
     at = _membrane(True)
+    if state is None:
+        from threadpoolctl import threadpool_limits
+
+        from aseleaf.optimize import LeafLBFGS
+
+        with threadpool_limits(limits=1, user_api="blas"):
+            LeafLBFGS(at, logfile=None).run(fmax=1e-4, steps=100_000)
+    elif state.endswith(".npy"):
+        at.positions = np.load(state)
+    else:
+        at.positions = aseleaf.load(state).positions
     t = time.perf_counter()
     st = stability(at, k=6)
-    return {"wall_s": time.perf_counter() - t, "eigenvalues": st.eigenvalues.tolist()}
+    return {"wall_s": time.perf_counter() - t, "eigenvalues": st.eigenvalues.tolist(),
+            "fmax": _fmax(at.get_forces())}
 
 
 def test_strip(benchmark):
@@ -201,8 +215,9 @@ if __name__ == "__main__":
     for what in wanted:
         if what == "assembly":
             print(f"assembly: {assembly()}", flush=True)
-        elif what == "stability":
-            print(f"stability: {stability_fig1()}", flush=True)
+        elif what.startswith("stability"):  # stability or stability=STATE.npy|.traj
+            state = what.partition("=")[2] or None
+            print(f"stability: {stability_fig1(state)}", flush=True)
         else:
             rows = case(what)
             print(f"--- {what}\n" + "\n".join(map(line, rows)) + "\n"

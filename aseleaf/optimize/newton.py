@@ -19,10 +19,15 @@ factor is positive definite, and lowered tenfold after each full step; the
 trial is x₀ + αd with LeafLBFGS's Armijo test and cubic backtracking. After
 ``maxls`` shrinks μ is raised and a new direction taken; beyond ``max_shift``
 (the Hessian has negative curvature that large, so the state is not near a
-minimum) the run returns to L-BFGS. The factor is rebuilt from the accepted
-point whenever it is needed, so the state that a checkpoint saves is that of
-LeafLBFGS plus a few numbers, and a resumed run follows the uninterrupted
-one step for step.
+minimum) the run returns to L-BFGS. After the first Newton step the system
+is solved by conjugate gradients preconditioned by the kept factor, and
+factored anew only when that does not converge in ``cg_maxiter`` iterations.
+``trust=True`` raises μ until a step fits ``maxstep`` instead of cutting it.
+``descent="projected"`` replaces the L-BFGS steps by steps on factors of the
+clamped Hessian H⁺ (slower; on Fig. `Membrane_setup` they end in lower minima:
+docs/second_order.md). A checkpoint saves the points (and gradients) the
+kept factors were made at, not the factors: a resumed run rebuilds them there
+and follows the uninterrupted one step for step.
 """
 
 from __future__ import annotations

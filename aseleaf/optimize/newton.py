@@ -10,7 +10,7 @@ steps from the 1e-4 state to fmax 2e-11). So the cheap L-BFGS steps do the
 descent and Newton the finish; what decides when to switch is whether the
 Hessian is positive definite, tried (one factorisation) whenever fmax is
 below ``newton_fmax`` and the last try is ``retry`` steps back (twice as many
-after each failed try: a try costs a factorisation).
+after each failed try, up to 16 times: a try costs a factorisation).
 
 Each ASE step is one energy and force call, as in LeafLBFGS. In the Newton
 phase a direction is d = −(H + μI)⁻¹g at the last accepted point, μ = shift
@@ -66,7 +66,8 @@ class LeafNewton(LeafLBFGS):
         A Newton step longer than ``maxstep`` raises μ (a fresh factor) until it fits,
         as in Levenberg–Marquardt, instead of being cut back along its direction.
     retry : int or None
-        Steps after a failed try before the next; each further failure doubles them.
+        Steps after a failed try before the next; each further failure doubles them,
+        up to 16 × ``retry``.
         None: max(50, N/100) for N atoms (a factorisation grows faster than a step).
     newton_maxls : int
         Shrinks of a Newton step before μ is raised.
@@ -302,8 +303,8 @@ class LeafNewton(LeafLBFGS):
             self.fallbacks += 1
             self.k = 0
             self.gap = self.retry
-        elif self.descent == "lbfgs":
-            self.gap *= 2  # a failed try: wait twice as long (a projected step costs more)
+        elif self.descent == "lbfgs":  # a failed try: wait twice as long, up to 16 retries
+            self.gap = min(2 * self.gap, 16 * self.retry)  # (a projected step costs more)
         self.phase = 0
         self.next_try = self.nsteps + self.gap
         return False

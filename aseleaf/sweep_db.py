@@ -61,7 +61,10 @@ def connect(target: str | Path):
     if not path.parent.is_dir():
         raise InputError(f"--db {target!r}: no such folder {str(path.parent)!r}")
     try:
-        db = ase_connect(str(path), type="db")
+        # SQLite's own locks, which the kernel drops with a killed process: ase.db's extra
+        # lock file (results.db.lock) outlives a client SIGKILLed mid-write, and the next
+        # run would wait for it forever (seen: a resumed sweep hung in Lock.acquire)
+        db = ase_connect(str(path), type="db", use_lock_file=False)
         db.count()
     except Exception as exc:
         raise InputError(f"--db {target!r} is not a readable ase.db SQLite file: {exc}") from None

@@ -325,6 +325,31 @@ def test_bad_targets(tmp_path, capsys, db, words):
     assert words in capsys.readouterr().err
 
 
+def test_a_lock_file_left_by_a_killed_client_does_not_block_the_next_run(tmp_path):
+    """A client SIGKILLed while ase.db held results.db.lock left the file behind, and the
+    resumed sweep waited for it forever; aseleaf's SQLite connection uses SQLite's own
+    locks (released by the kernel with the process), so the write goes through."""
+    import threading
+
+    from ase import Atoms
+
+    from aseleaf import sweep_db
+
+    path = tmp_path / "results.db"
+    (tmp_path / "results.db.lock").write_text("")  # as the killed client left it
+    db = sweep_db.connect(path)
+    done = []
+
+    def write():
+        with db:
+            done.append(db.write(Atoms("H"), key_value_pairs={"point": "p"}))
+
+    worker = threading.Thread(target=write, daemon=True)
+    worker.start()
+    worker.join(timeout=30)
+    assert not worker.is_alive() and done and len(_rows(str(path))) == 1
+
+
 @pytest.mark.slow
 def test_resume_after_the_client_is_killed(tmp_path, capsys, local2):
     """SIGKILL the client once 2 of 8 points are in; the rerun does the rest, no duplicates."""

@@ -28,6 +28,8 @@ import scipy.sparse as sp
 __all__ = ["Cholesky", "BACKENDS", "default_backend"]
 
 BACKENDS = ("cholmod", "superlu")
+#: BLAS threads of a factorisation (ASELEAF_FACTOR_THREADS; default: every core)
+THREADS = int(os.environ.get("ASELEAF_FACTOR_THREADS", "0")) or os.cpu_count() or 1
 
 
 def default_backend() -> str:
@@ -67,7 +69,7 @@ class Cholesky:
             (a.data, a.indices, a.indptr), shape=a.shape)  # symmetric: CSR of a is CSC of aᵀ
         self.factorizations += 1
         self.ok = False
-        with threadpool_limits(limits=os.cpu_count() or 1, user_api="blas"):
+        with threadpool_limits(limits=THREADS, user_api="blas"):
             if self.backend == "cholmod":
                 return self._cholmod(a, float(beta))
             return self._superlu(a, float(beta))

@@ -45,6 +45,9 @@ class _Parser(argparse.ArgumentParser):
 def main(argv: list[str] | None = None) -> int:
     parser = _Parser(prog="aseleaf", description="Shapes of thin sheets with an imposed "
                      "metric (Marder, 'The Shape of the Edge of a Leaf').")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"aseleaf {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("relax", help="relax the sheet of a TOML config")
@@ -407,7 +410,7 @@ def cmd_sweep(args) -> int:
 def cmd_sweep_plot(args) -> int:
     from . import plots, sweep_db
 
-    db = sweep_db.connect(args.db)
+    db = sweep_db.connect(args.db, must_exist=True)
     table = sweep_db.aggregate(sweep_db.rows(db, args.where), args.x, args.y, args.by)
     print(f"# {args.y}: mean ± sample std [min, max] over the n rows of each point")
     for r in table:

@@ -38,8 +38,12 @@ def is_postgres(target: str) -> bool:
     return str(target).startswith(POSTGRES)
 
 
-def connect(target: str | Path):
-    """An ase.db database for TARGET, reachable now, or an :class:`InputError` saying why."""
+def connect(target: str | Path, must_exist: bool = False):
+    """An ase.db database for TARGET, reachable now, or an :class:`InputError` saying why.
+
+    ``must_exist``: a SQLite file that is not there is an error (for commands that read
+    one), not a new empty database.
+    """
     from ase.db import connect as ase_connect
 
     target = str(target)
@@ -60,6 +64,8 @@ def connect(target: str | Path):
                          "ase gui know it by that) or postgresql://user@host:port/dbname")
     if not path.parent.is_dir():
         raise InputError(f"--db {target!r}: no such folder {str(path.parent)!r}")
+    if must_exist and not path.is_file():
+        raise InputError(f"no such database: {target!r} (a sweep's --db writes one)")
     try:
         # SQLite's own locks, which the kernel drops with a killed process: ase.db's extra
         # lock file (results.db.lock) outlives a client SIGKILLed mid-write, and the next

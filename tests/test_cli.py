@@ -273,3 +273,16 @@ def test_readme_main_job_prints_the_minimum_to_ten_digits(tmp_path, capsys):
     assert abs(summary["energy"] - 1.3032479371) < 5e-11 and summary["fmax"] < 1e-8
     assert summary["steps"] <= 20
     assert "1.3032479371" in (config.parents[1] / "README.md").read_text()
+
+
+def test_version_and_a_missing_database_that_creates_nothing(tmp_path, capsys, monkeypatch):
+    import aseleaf
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == (
+        f"aseleaf {aseleaf.__version__}")
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep-plot", "nope.db", "--x", "a", "--y", "b"]) == 2
+    assert "no such database: 'nope.db'" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

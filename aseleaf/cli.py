@@ -357,7 +357,9 @@ def cmd_export(args) -> int:
 
 def cmd_plot(args) -> int:
     from . import plots
+    from .io import load
 
+    load(args.traj, 0)  # not aseleaf's (e.g. an EMT run): the same refusal as info and export
     out = args.out or str(Path(args.traj).with_suffix(".png"))
     print(plots.convergence(args.traj, out))
     return 0

@@ -286,3 +286,19 @@ def test_version_and_a_missing_database_that_creates_nothing(tmp_path, capsys, m
     assert main(["sweep-plot", "nope.db", "--x", "a", "--y", "b"]) == 2
     assert "no such database: 'nope.db'" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_refuses_a_trajectory_that_is_not_aseleafs(tmp_path, capsys):
+    from ase.build import molecule
+    from ase.calculators.emt import EMT
+    from ase.io import write
+
+    water = molecule("H2O")
+    water.calc = EMT()
+    water.get_potential_energy()
+    path = tmp_path / "water.traj"
+    write(path, water)
+    for command in (["plot", str(path)], ["info", str(path)]):
+        assert main(command) == 2
+        assert "was not written by aseleaf" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["water.traj"]

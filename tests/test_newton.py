@@ -162,3 +162,18 @@ def test_trust_raises_the_shift_instead_of_cutting_the_step():
     assert opt.newton_steps > 0 and any(stp == 1.0 for stp, _ in trials)
     assert all(stp == 1.0 or 10 * mu > opt.max_shift for stp, mu in trials)
     assert np.sqrt((at.get_forces() ** 2).sum(1).max()) < 1e-10
+
+
+def test_newton_phase_with_self_contact():
+    """The folded strip of tests/test_hessian.py with contact on: LeafNewton's Newton
+    phase (the contact pairs' blocks in the Hessian) converges to fmax 1e-9."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_hessian import _sheet
+
+    at = _sheet("contact")
+    opt = LeafNewton(at, logfile=None)
+    assert opt.run(fmax=1e-9, steps=3000)
+    assert opt.newton_steps > 0 and at.calc.contact_term is not None

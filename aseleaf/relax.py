@@ -181,11 +181,12 @@ def relax(
         Stop when max |F_i| < ``fmax`` (𝒦a²) or after ``steps`` steps in all.
     optimizer : str
         A name of :data:`aseleaf.optimizers.OPTIMIZERS` (FIRE, FIRE2, LBFGS,
-        PreconLBFGS, BFGS of ASE; LeafLBFGS, LBFGSB of :mod:`aseleaf.optimize`);
-        ``maxstep`` is passed to it when given. The default, LeafLBFGS, reached
-        fmax 1e-4 in the least time on the strip, Fig. 1 and trumpet cases
-        measured (README, "Speed"; SciPy's L-BFGS-B takes fewer steps on some,
-        each dearer).
+        PreconLBFGS, BFGS of ASE; LeafLBFGS, LBFGSB, LeafNewton of
+        :mod:`aseleaf.optimize`); ``maxstep`` is passed to it when given. The
+        default, LeafLBFGS, reached fmax 1e-4 in the least time on the strip,
+        Fig. 1 and trumpet cases measured (README, "Speed"; SciPy's L-BFGS-B
+        takes fewer steps on some, each dearer); LeafNewton reaches tight
+        tolerances (1e-8) in far fewer steps (docs/second_order.md).
     trajectory, traj_interval
         An ASE trajectory, a frame every ``traj_interval`` steps and the last
         (``info["step"]`` is its step), with the calculator's parameters, so

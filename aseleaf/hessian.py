@@ -146,7 +146,7 @@ def _add_block(data, bptr, row, slot, sign, h):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _assemble_bonds(pos, cellx, i_b, j_b, shift_b, rest2_b, coef, project, bptr, slot_b4,
+def _assemble_bonds(pos, cellx, i_b, j_b, rest2_b, coef, project, bptr, slot_b4,
                     slot_ic, slot_ci, slot_cc, data, grad_c):  # pragma: no cover - numba
     """data += Σ_b the blocks of H_b (nearest image along cellx, as the reference kernel).
 
@@ -345,11 +345,12 @@ def frechet_hessian(filt, gradient: np.ndarray, x: np.ndarray | None = None,
 
 
 def _bonds(calc) -> tuple[np.ndarray, ...]:
-    """(i_b, j_b, shift_b, rest2_b) of the calculator's lattice, kept on the calculator."""
+    """(i_b, j_b, rest2_b) of the calculator's lattice, kept on the calculator (the shift of
+    each bond is taken from the positions, as the nearest image, at every assembly)."""
     key = "_hessian_bonds"
     cached = calc.__dict__.get(key)
     if cached is None or cached[0] is not calc.lattice:
         lat = calc.lattice
-        cached = (lat, lat.i_b, lat.j_b, lat.shift_b, lat.rest2_b)
+        cached = (lat, lat.i_b, lat.j_b, lat.rest2_b)
         calc.__dict__[key] = cached
     return cached[1:]

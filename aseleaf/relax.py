@@ -268,7 +268,8 @@ def _escape(result: RelaxResult, fmax: float, steps: int, optimizer: str, progre
     """Step off saddles along the negative mode and relax again (``relax(escape=True)``)."""
     from .stability import stability
 
-    atoms, t0 = result.atoms, time.perf_counter() - result.wall_s
+    atoms, start, wall_s, wall_s_total = (result.atoms, time.perf_counter(), result.wall_s,
+                                          result.wall_s_total)
     for n in range(MAX_ESCAPES + 1):
         if not result.converged or result.interrupted:
             break
@@ -288,7 +289,8 @@ def _escape(result: RelaxResult, fmax: float, steps: int, optimizer: str, progre
                        progress=progress, handle_signals=handle_signals)
         result.steps += done
         result.escapes = n + 1
-    result.wall_s = result.wall_s_total = time.perf_counter() - t0
+    extra = time.perf_counter() - start  # the stability checks and the escape runs
+    result.wall_s, result.wall_s_total = wall_s + extra, wall_s_total + extra
     return result
 
 

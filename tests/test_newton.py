@@ -167,11 +167,7 @@ def test_trust_raises_the_shift_instead_of_cutting_the_step():
 def test_newton_phase_with_self_contact():
     """The folded strip of tests/test_hessian.py with contact on: LeafNewton's Newton
     phase (the contact pairs' blocks in the Hessian) converges to fmax 1e-9."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_hessian import _sheet
+    from test_hessian import _sheet  # tests/ is on pytest's path (rootdir, no __init__)
 
     at = _sheet("contact")
     opt = LeafNewton(at, logfile=None)

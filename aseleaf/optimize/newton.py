@@ -201,7 +201,8 @@ class LeafNewton(LeafLBFGS):
         every ``refresh`` directions (or when asked); atoms move at most ``descent_maxstep``."""
         scale = self._stiffness()
         solver = self._projected_solver
-        if refresh or self.since_p >= self.refresh or not self._projected_ready():
+        if refresh or self.since_p >= self.refresh or not self._kept_ready(
+                solver, self.x_p, self.g_p, self.mu_p, project=True):
             h = self._hessian_at(self.x0, self.g0, project=True)
             mu = self.shift
             while True:
@@ -222,15 +223,16 @@ class LeafNewton(LeafLBFGS):
         _trial(self.x0, self.d, self.stp, self.x)
         self.searching, self.nls = True, 0
 
-    def _projected_ready(self) -> bool:
-        """Whether the projected factor of x_p is there, rebuilt after a resume."""
-        if self._projected_solver.ok:
+    def _kept_ready(self, solver, x: np.ndarray, g: np.ndarray, mu: float,
+                    project: bool) -> bool:
+        """Whether ``solver`` holds the factor kept from (x, g) with shift μ; after a resume
+        (a fresh solver) it is made again there, which gives the same factor."""
+        if solver.ok:
             return True
-        if not self.mu_p > 0:
+        if not mu > 0:
             return False
         self.factorizations += 1
-        return self._projected_solver.factor(self._hessian_at(self.x_p, self.g_p, project=True),
-                                             self.mu_p * self._stiffness())
+        return solver.factor(self._hessian_at(x, g, project=project), mu * self._stiffness())
 
     def _newton_ready(self) -> bool:
         if not self._hessian_available():
@@ -250,13 +252,14 @@ class LeafNewton(LeafLBFGS):
         mu = max(mu, self.shift)
         scale = self._stiffness()
         d = None
-        if not fresh and self.phase == 1 and self.cg_maxiter > 0 and self._factor_ready():
-            h = self._hessian_at(self.x0, self.g0)
+        kept = not fresh and self.phase == 1 and self.cg_maxiter > 0 and self._kept_ready(
+            self._solver, self.x_f, self.g_f, self.mu_f, project=False)  # before h: one buffer
+        h = self._hessian_at(self.x0, self.g0)
+        if kept:
             tol = min(0.1, float(np.sqrt(np.sqrt(max_norm2(self.g0)))))
             d = _pcg(h, mu * scale, -self.g0, self._solver.solve, tol, self.cg_maxiter)
             self.cg_solves += d is not None
         if d is None:
-            h = self._hessian_at(self.x0, self.g0)
             if self.phase == 0:  # a try: one factorisation tells whether H is near PD
                 mu = max(mu, self.try_shift)
             while True:
@@ -286,16 +289,6 @@ class LeafNewton(LeafLBFGS):
         _trial(self.x0, self.d, self.stp, self.x)
         self.searching, self.nls = True, 0
         return True
-
-    def _factor_ready(self) -> bool:
-        """Whether the kept factor (of H(x_f) + μ_f I) is there, rebuilt after a resume."""
-        if self._solver.ok:
-            return True
-        if not self.mu_f > 0:
-            return False
-        self.factorizations += 1
-        return self._solver.factor(self._hessian_at(self.x_f, self.g_f),
-                                   self.mu_f * self._stiffness())
 
     def _leave_newton(self) -> bool:
         """Back to (or on with) L-BFGS; a history dropped in the Newton phase starts afresh."""

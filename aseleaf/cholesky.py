@@ -19,6 +19,7 @@ factor unusable until the next success; the caller raises β.
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 
@@ -63,13 +64,11 @@ class Cholesky:
         the supernodal factorisation is dense-matrix work (measured: 80 ms on 2
         threads against 190 ms on one for the quick Fig. `Membrane_setup` sheet).
         """
-        from threadpoolctl import threadpool_limits
-
         a = a if sp.isspmatrix_csc(a) else sp.csc_matrix(
             (a.data, a.indices, a.indptr), shape=a.shape)  # symmetric: CSR of a is CSC of aᵀ
         self.factorizations += 1
         self.ok = False
-        with threadpool_limits(limits=THREADS, user_api="blas"):
+        with _controller().limit(limits=THREADS, user_api="blas"):
             if self.backend == "cholmod":
                 return self._cholmod(a, float(beta))
             return self._superlu(a, float(beta))
@@ -113,6 +112,17 @@ class Cholesky:
         if self.backend == "cholmod":
             return self._factor(b)
         return self._factor.solve(b)
+
+
+@functools.cache
+def _controller():
+    """threadpoolctl's view of the loaded BLAS, made once (a fresh one per call costs ms),
+    after CHOLMOD's BLAS (Debian's OpenBLAS, not NumPy's) is loaded."""
+    from threadpoolctl import ThreadpoolController
+
+    default_backend()  # imports scikit-sparse when it is there
+
+    return ThreadpoolController()
 
 
 def _same_pattern(pattern, a: sp.csc_matrix) -> bool:

@@ -32,7 +32,8 @@ from numba import njit
 from ._kernels import nearest_bond
 from .contact import _u
 
-__all__ = ["BondPattern", "hessian", "hessian_with_cell", "frechet_hessian", "bond_pattern"]
+__all__ = ["BondPattern", "BondHessian", "bond_hessian", "hessian", "hessian_with_cell",
+           "frechet_hessian", "bond_pattern"]
 
 
 class BondPattern:
@@ -54,23 +55,18 @@ class BondPattern:
         if cell:  # every atom's bonds may cross the period (nearest image): a full row
             rows += [np.arange(n), np.full(n, n)]
             cols += [np.full(n, n), np.arange(n)]
-        key = np.unique(np.concatenate(rows) * m + np.concatenate(cols))
-        brow, bcol = key // m, key % m
         self.n_atoms, self.cell = n, bool(cell)
-        self.bptr = np.zeros(m + 1, dtype=np.int64)
-        np.cumsum(np.bincount(brow, minlength=m), out=self.bptr[1:])
-        self.bcol = bcol.astype(np.int64)
-        self.slot_b4 = np.stack([np.searchsorted(key, i_b * m + i_b),
-                                 np.searchsorted(key, j_b * m + j_b),
-                                 np.searchsorted(key, i_b * m + j_b),
-                                 np.searchsorted(key, j_b * m + i_b)], axis=1).astype(np.int64)
+        self.bptr, self.bcol = _block_csr(m, np.concatenate(rows), np.concatenate(cols))
+        self.slot_b4 = _slots(self.bptr, self.bcol, np.stack([i_b, j_b, i_b, j_b], axis=1),
+                              np.stack([i_b, j_b, j_b, i_b], axis=1))
         # blocks (i, c) and (c, i) of each atom, and (c, c); empty without the cell
         atoms = np.arange(n) if cell else np.arange(0)
-        self.slot_ic = np.searchsorted(key, atoms * m + n).astype(np.int64)
-        self.slot_ci = np.searchsorted(key, n * m + atoms).astype(np.int64)
-        self.slot_cc = int(np.searchsorted(key, n * m + n)) if cell else -1
+        self.slot_ic = _slots(self.bptr, self.bcol, atoms, np.full_like(atoms, n))
+        self.slot_ci = _slots(self.bptr, self.bcol, np.full_like(atoms, n), atoms)
+        self.slot_cc = int(_slots(self.bptr, self.bcol, np.array([n]), np.array([n]))[0]
+                           ) if cell else -1
         self.indptr = np.empty(3 * m + 1, dtype=np.int64)
-        self.indices = np.empty(9 * len(key), dtype=np.int32)
+        self.indices = np.empty(9 * len(self.bcol), dtype=np.int32)
         _scalar_pattern(self.bptr, self.bcol, self.indptr, self.indices)
 
     @property
@@ -93,6 +89,48 @@ def bond_pattern(lattice, cell: bool = False) -> BondPattern:
     cell vector c = cell[0] as one more node, with ``cell``)."""
     s = lattice.spec
     return BondPattern(s.layers * s.ny * s.nx, lattice.i_b, lattice.j_b, cell=cell)
+
+
+@njit(cache=True)
+def _block_csr(m, rows, cols):  # pragma: no cover - numba
+    """(bptr, bcol): the block CSR pattern of the pairs (rows, cols) in an m × m block
+    matrix, duplicates merged and each row's columns sorted (a counting sort by row)."""
+    start = np.zeros(m + 1, dtype=np.int64)
+    for r in rows:
+        start[r + 1] += 1
+    for r in range(m):
+        start[r + 1] += start[r]
+    fill = start[:-1].copy()
+    col = np.empty(len(rows), dtype=np.int64)
+    for k in range(len(rows)):
+        col[fill[rows[k]]] = cols[k]
+        fill[rows[k]] += 1
+    bptr = np.zeros(m + 1, dtype=np.int64)
+    bcol = np.empty(len(rows), dtype=np.int64)
+    q = 0
+    for r in range(m):
+        row = np.sort(col[start[r]:start[r + 1]])
+        for k in range(len(row)):
+            if k == 0 or row[k] != row[k - 1]:
+                bcol[q] = row[k]
+                q += 1
+        bptr[r + 1] = q
+    return bptr, bcol[:q].copy()
+
+
+@njit(cache=True)
+def _slots(bptr, bcol, rows, cols):  # pragma: no cover - numba
+    """The block index of each (rows, cols) pair (same shape) in the pattern (bptr, bcol)."""
+    flat_r, flat_c = rows.ravel(), cols.ravel()
+    out = np.empty(len(flat_r), dtype=np.int64)
+    for k in range(len(flat_r)):
+        r, c = flat_r[k], flat_c[k]
+        out[k] = -1
+        for p in range(bptr[r], bptr[r + 1]):
+            if bcol[p] == c:
+                out[k] = p
+                break
+    return out.reshape(rows.shape)
 
 
 @njit(cache=True)
@@ -146,40 +184,69 @@ def _add_block(data, bptr, row, slot, sign, h):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def _assemble_bonds(pos, cellx, i_b, j_b, rest2_b, coef, project, bptr, slot_b4,
-                    slot_ic, slot_ci, slot_cc, data, grad_c):  # pragma: no cover - numba
-    """data += Σ_b the blocks of H_b (nearest image along cellx, as the reference kernel).
-
-    With the cell node (slot_cc ≥ 0), u_b = x_j − x_i + n c (n the shift after the
-    nearest image) also depends on c: J = [−I, I, nI] and the blocks are JᵀH_bJ;
-    and grad_c += ∂E/∂c = Σ_b n ∂E/∂u_b, ∂E/∂u_b = coef·d_b u_b.
-    """
+def _bond_blocks(pos, cellx, i_b, j_b, rest2_b, coef, project, h_b6, n_b,
+                 grad_c):  # pragma: no cover - numba
+    """Each bond's block H_b (the 6 entries of :func:`_block`) into h_b6, its period shift
+    n_b (u_b = x_j − x_i + n_b c, the nearest image along cellx, as the reference kernel)
+    and grad_c += ∂E/∂c = Σ_b n_b ∂E/∂u_b, ∂E/∂u_b = coef·d_b u_b."""
     cc = cellx[0] * cellx[0] + cellx[1] * cellx[1] + cellx[2] * cellx[2]
-    n = len(pos)
     for b in range(len(i_b)):
-        i, j = i_b[b], j_b[b]
-        ux, uy, uz = nearest_bond(pos, cellx, 0.0, i, j, 0)  # x_j − x_i, then its image:
+        ux, uy, uz = nearest_bond(pos, cellx, 0.0, i_b[b], j_b[b], 0)  # x_j − x_i, then
         w = np.round((ux * cellx[0] + uy * cellx[1] + uz * cellx[2]) / cc) if cc > 0.0 else 0.0
-        ux -= w * cellx[0]
+        ux -= w * cellx[0]                                              # its nearest image
         uy -= w * cellx[1]
         uz -= w * cellx[2]
         d = ux * ux + uy * uy + uz * uz - rest2_b[b]
         h = _block(coef, ux, uy, uz, d, project)
+        for q in range(6):
+            h_b6[b, q] = h[q]
+        n_b[b] = -w
+        g = coef * d * -w
+        grad_c[0] += g * ux
+        grad_c[1] += g * uy
+        grad_c[2] += g * uz
+
+
+@njit(cache=True)
+def _scatter_blocks(i_b, j_b, h_b6, n_b, bptr, slot_b4, slot_ic, slot_ci, slot_cc,
+                    data):  # pragma: no cover - numba
+    """data += the bonds' blocks on the pattern: +H_b at (i, i) and (j, j), −H_b at (i, j)
+    and (j, i); with the cell node (slot_cc ≥ 0) JᵀH_bJ for J = [−I, I, n_b I]."""
+    n = len(bptr) - 2 if slot_cc >= 0 else len(bptr) - 1
+    for b in range(len(i_b)):
+        i, j = i_b[b], j_b[b]
+        h = (h_b6[b, 0], h_b6[b, 1], h_b6[b, 2], h_b6[b, 3], h_b6[b, 4], h_b6[b, 5])
         _add_block(data, bptr, i, slot_b4[b, 0], 1.0, h)
         _add_block(data, bptr, j, slot_b4[b, 1], 1.0, h)
         _add_block(data, bptr, i, slot_b4[b, 2], -1.0, h)
         _add_block(data, bptr, j, slot_b4[b, 3], -1.0, h)
-        shift = -w
+        shift = n_b[b]
         if slot_cc >= 0 and shift != 0.0:
             _add_block(data, bptr, i, slot_ic[i], -shift, h)
             _add_block(data, bptr, n, slot_ci[i], -shift, h)
             _add_block(data, bptr, j, slot_ic[j], shift, h)
             _add_block(data, bptr, n, slot_ci[j], shift, h)
             _add_block(data, bptr, n, slot_cc, shift * shift, h)
-            g = coef * d * shift
-            grad_c[0] += g * ux
-            grad_c[1] += g * uy
-            grad_c[2] += g * uz
+
+
+@njit(cache=True)
+def _bond_matvec(i_b, j_b, h_b6, v, out):  # pragma: no cover - numba
+    """out = H v for the bond part (positions only): out_i −= H_b(v_j − v_i), out_j += it."""
+    out[:] = 0.0
+    for b in range(len(i_b)):
+        i, j = i_b[b], j_b[b]
+        dx, dy, dz = v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2]
+        xx, yy, zz, yz, xz, xy = h_b6[b, 0], h_b6[b, 1], h_b6[b, 2], h_b6[b, 3], h_b6[b, 4], \
+            h_b6[b, 5]
+        tx = xx * dx + xy * dy + xz * dz
+        ty = xy * dx + yy * dy + yz * dz
+        tz = xz * dx + yz * dy + zz * dz
+        out[i, 0] -= tx
+        out[i, 1] -= ty
+        out[i, 2] -= tz
+        out[j, 0] += tx
+        out[j, 1] += ty
+        out[j, 2] += tz
 
 
 @njit(cache=True)
@@ -228,6 +295,57 @@ def _cellx(atoms) -> np.ndarray:
     return (np.array(atoms.cell[0], dtype=np.float64) if atoms.pbc[0] else np.zeros(3))
 
 
+class BondHessian:
+    """The Hessian in the positions stored bond by bond: each bond's block H_b once.
+
+    Assembling it costs about 2.6 energy + forces calls on the Fig.
+    `Membrane_setup` sheet (the CSR matrix on the :class:`BondPattern`: 30
+    calls, most of it writing 51 MB), and ``h @ v`` runs over the bonds at
+    half the time of the CSR product. :meth:`tocsr` scatters it onto the
+    pattern for a factorisation. The contact term's pairs, when on, are kept
+    as a CSR matrix beside the bonds.
+    """
+
+    def __init__(self, i_b: np.ndarray, j_b: np.ndarray, h_b6: np.ndarray, n_b: np.ndarray,
+                 contact: sp.csr_matrix | None, lattice):
+        self.i_b, self.j_b, self.h_b6, self.n_b = i_b, j_b, h_b6, n_b
+        self.contact, self.lattice = contact, lattice
+        self.n_atoms = int(lattice.spec.layers * lattice.spec.ny * lattice.spec.nx)
+        self.shape = (3 * self.n_atoms, 3 * self.n_atoms)
+        self.dtype = np.dtype(np.float64)
+
+    def __matmul__(self, v: np.ndarray) -> np.ndarray:
+        v = np.asarray(v, dtype=np.float64)
+        if v.ndim == 2:
+            return np.stack([self @ v[:, k] for k in range(v.shape[1])], axis=1)
+        out = np.empty((self.n_atoms, 3))
+        _bond_matvec(self.i_b, self.j_b, self.h_b6, np.ascontiguousarray(v).reshape(-1, 3),
+                     out)
+        out = out.ravel()
+        return out if self.contact is None else out + self.contact @ v
+
+    dot = matvec = __matmul__
+
+    def tocsr(self, pattern: BondPattern | None = None, out: np.ndarray | None = None
+              ) -> sp.csr_matrix:
+        """The CSR matrix on ``pattern`` (default: the lattice's), written into ``out``
+        (its data array) when given."""
+        pattern = bond_pattern(self.lattice) if pattern is None else pattern
+        if pattern.cell or pattern.n_atoms != self.n_atoms:
+            raise ValueError(f"the pattern is for {pattern.n_atoms} atoms"
+                             f"{' with the cell node' if pattern.cell else ''}, not "
+                             f"{self.n_atoms} atoms without it")
+        return _scatter(self, pattern, out, self.contact)
+
+
+def bond_hessian(calc, atoms, project: bool = False, positions: np.ndarray | None = None,
+                 out: BondHessian | None = None) -> BondHessian:
+    """The :class:`BondHessian` of a :class:`~aseleaf.calculator.LeafCalculator` at ``atoms``
+    (``positions`` (N, 3) replace the atoms' own); ``out`` lends its arrays."""
+    pos = atoms.positions if positions is None else positions
+    return _blocks(calc, pos, _cellx(atoms), project, cell=False, out=out)[0]
+
+
 def hessian(calc, atoms, project: bool = False, pattern: BondPattern | None = None,
             out: np.ndarray | None = None, positions: np.ndarray | None = None
             ) -> sp.csr_matrix:
@@ -240,8 +358,7 @@ def hessian(calc, atoms, project: bool = False, pattern: BondPattern | None = No
     caller reuse both between calls; ``positions`` (N, 3) replaces the
     atoms' own.
     """
-    pos = atoms.positions if positions is None else positions
-    return _assemble(calc, pos, _cellx(atoms), project, pattern, out, cell=False)[0]
+    return bond_hessian(calc, atoms, project, positions).tocsr(pattern, out)
 
 
 def hessian_with_cell(calc, positions: np.ndarray, cellx: np.ndarray, project: bool = False,
@@ -249,24 +366,28 @@ def hessian_with_cell(calc, positions: np.ndarray, cellx: np.ndarray, project: b
                       ) -> tuple[sp.csr_matrix, np.ndarray]:
     """(H, ∂E/∂c): the Hessian in the positions and the period vector c = cell[0] together,
     (3N + 3) × (3N + 3) with c last, and the energy's gradient in c."""
-    return _assemble(calc, positions, cellx, project, pattern, out, cell=True)
+    blocks, contact, grad_c = _blocks(calc, positions, cellx, project, cell=True)
+    pattern = bond_pattern(calc.lattice, cell=True) if pattern is None else pattern
+    if not pattern.cell:
+        raise ValueError("the pattern has no cell node")
+    return _scatter(blocks, pattern, out, contact), grad_c
 
 
-def _assemble(calc, positions, cellx, project, pattern, out, cell: bool):
+def _blocks(calc, positions, cellx, project: bool, cell: bool, out: BondHessian | None = None):
+    """(BondHessian, contact CSR or None, ∂E/∂c): the bonds' blocks and the contact pairs',
+    the latter (3N + 3)-square with the cell node when ``cell``."""
     lat = calc.lattice
-    pattern = pattern if pattern is not None else bond_pattern(lat, cell=cell)
-    if pattern.cell != cell:
-        raise ValueError(f"the pattern {'has' if pattern.cell else 'has no'} cell node")
-    data = pattern.empty() if out is None else out
-    data[:] = 0.0
     pos = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
     cellx = np.ascontiguousarray(cellx, dtype=np.float64)
     K, a = calc.parameters["K"], calc.parameters["sheet"].get("a", 1.0)
+    i_b, j_b, rest2_b = _bonds(calc)
+    if out is None or out.lattice is not lat:
+        h_b6, n_b = np.empty((len(i_b), 6)), np.empty(len(i_b))
+    else:
+        h_b6, n_b = out.h_b6, out.n_b
     grad_c = np.zeros(3)
-    _assemble_bonds(pos, cellx, *_bonds(calc), 2.0 * K / a, bool(project), pattern.bptr,
-                    pattern.slot_b4, pattern.slot_ic, pattern.slot_ci, pattern.slot_cc, data,
-                    grad_c)
-    h = pattern.matrix(data)
+    _bond_blocks(pos, cellx, i_b, j_b, rest2_b, 2.0 * K / a, bool(project), h_b6, n_b, grad_c)
+    contact = None
     term = calc.contact_term
     if term is not None:
         i_p, j_p, n_p = term.pairs(pos, cellx)
@@ -274,9 +395,21 @@ def _assemble(calc, positions, cellx, project, pattern, out, cell: bool):
         rows, cols, vals = _contact_coo(pos, cellx, i_p, j_p, n_p, rc * rc, 4.0 * term.scale,
                                         bool(project), len(pos) if cell else -1, grad_c)
         if len(vals):
-            h = h + sp.csr_matrix((vals, (rows, cols)), shape=h.shape)
-            h.sort_indices()
-    return h, grad_c
+            m = 3 * (len(pos) + cell)
+            contact = sp.csr_matrix((vals, (rows, cols)), shape=(m, m))
+    return BondHessian(i_b, j_b, h_b6, n_b, None if cell else contact, lat), contact, grad_c
+
+
+def _scatter(blocks: BondHessian, pattern: BondPattern, out, contact) -> sp.csr_matrix:
+    data = pattern.empty() if out is None else out
+    data[:] = 0.0
+    _scatter_blocks(blocks.i_b, blocks.j_b, blocks.h_b6, blocks.n_b, pattern.bptr,
+                    pattern.slot_b4, pattern.slot_ic, pattern.slot_ci, pattern.slot_cc, data)
+    h = pattern.matrix(data)
+    if contact is not None:
+        h = h + contact
+        h.sort_indices()
+    return h
 
 
 def frechet_period_only(filt) -> bool:

@@ -149,27 +149,37 @@ def verdicts(sheet: str, rows: list[dict]) -> list[str]:
 
 
 def assembly(repeat: int = 20) -> dict:
-    """The Hessian's assembly against one energy + forces call, on the Fig. 1 sheet."""
-    from aseleaf.hessian import bond_pattern, hessian
+    """The Hessian's assembly against one energy + forces call, on the Fig. 1 sheet: bond by
+    bond (:class:`~aseleaf.hessian.BondHessian`, what LeafNewton's CG products use) and as
+    the CSR matrix a factorisation needs; and the two products H·v."""
+    from aseleaf.hessian import bond_hessian, bond_pattern
 
     at = _membrane(True)
     calc = at.calc
     pattern = bond_pattern(calc.lattice)
     data = pattern.empty()
-    hessian(calc, at, pattern=pattern, out=data)
+    blocks = bond_hessian(calc, at)
+    csr = blocks.tocsr(pattern, data)
+    v = np.random.default_rng(0).standard_normal(csr.shape[0])
     x0 = at.positions.copy()
-    t_ef, t_h = [], []
+    t_ef, t_b, t_h, t_bv, t_hv = [], [], [], [], []
+
+    def timed(times, f):
+        t = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t)
+
     for k in range(repeat):
         at.positions = x0 + 1e-9 * k
-        t = time.perf_counter()
-        at.get_forces()
-        t_ef.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        hessian(calc, at, pattern=pattern, out=data)
-        t_h.append(time.perf_counter() - t)
-    ef, h = float(np.median(t_ef)), float(np.median(t_h))
-    return {"energy_forces_ms": 1e3 * ef, "hessian_ms": 1e3 * h, "ratio": h / ef,
-            "nnz": pattern.nnz}
+        timed(t_ef, at.get_forces)
+        timed(t_b, lambda: bond_hessian(calc, at, out=blocks))
+        timed(t_h, lambda: bond_hessian(calc, at, out=blocks).tocsr(pattern, data))
+        timed(t_bv, lambda: blocks @ v)
+        timed(t_hv, lambda: csr @ v)
+    ef, b, h, bv, hv = (float(np.median(t)) for t in (t_ef, t_b, t_h, t_bv, t_hv))
+    return {"energy_forces_ms": 1e3 * ef, "bond_hessian_ms": 1e3 * b, "ratio": b / ef,
+            "csr_hessian_ms": 1e3 * h, "csr_ratio": h / ef, "bond_matvec_ms": 1e3 * bv,
+            "csr_matvec_ms": 1e3 * hv, "nnz": pattern.nnz}
 
 
 def stability_fig1(state: str | None = None) -> dict:
@@ -214,7 +224,9 @@ if __name__ == "__main__":
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores shared)", flush=True)
     for what in wanted:
         if what == "assembly":
-            print(f"assembly: {assembly()}", flush=True)
+            r = assembly()
+            print(f"assembly: {r}\nbond-by-bond assembly {r['ratio']:.1f}× one energy + forces "
+                  f"call (target ≤ 5) -> {'met' if r['ratio'] <= 5 else 'NOT met'}", flush=True)
         elif what.startswith("stability"):  # stability or stability=STATE.npy|.traj
             state = what.partition("=")[2] or None
             print(f"stability: {stability_fig1(state)}", flush=True)

@@ -1,7 +1,7 @@
 """Fig. `Membrane_setup` scaled up f times in each direction: does the cascade go on?
 
     python examples/membrane_large.py OUT [--factor 4] [--coarse TRAJ] [--fmax 1e-3]
-                                          [--steps N] [--report-only]
+                                          [--steps N] [--optimizer NAME] [--report-only]
 
 The sheet is (600 f) × (60 f) × 2 atoms (f = 4: 2400 × 240 × 2 = 1.15 M) under
 √g_xx = 0.7e^(−y/12f) + 0.3e^(−y/36f), the period set by the same rule as at
@@ -15,7 +15,7 @@ full size (the far side at its rest length, :class:`Setup.period`). It starts
 * or, without ``--coarse``, from the figure's wave start (6 and 2 waves per
   period for the two terms).
 
-It is relaxed with relax()'s default optimizer (LeafLBFGS) to ``--fmax``,
+It is relaxed with ``--optimizer`` (default: relax()'s default) to ``--fmax``,
 checkpointed every 500 steps in ``OUT/large.npz`` (rerun the same command to
 resume), with a trajectory frame every 2000 steps. At the end (or with
 ``--report-only`` on what is there) it prints the energy, steps and wall
@@ -122,6 +122,8 @@ def main(argv=None) -> int:
     p.add_argument("--coarse", type=Path, help="relaxed full-size sheet to refine from")
     p.add_argument("--fmax", type=float, default=1e-3)
     p.add_argument("--steps", type=int, default=200_000)
+    p.add_argument("--optimizer", default=None,
+                   help="an optimizer of aseleaf.optimizers.OPTIMIZERS (default: relax()'s)")
     p.add_argument("--report-only", action="store_true")
     a = p.parse_args(argv)
     if a.factor < 1:
@@ -147,7 +149,9 @@ def main(argv=None) -> int:
               f"{time.perf_counter() - t0:.1f} s; E = {atoms.get_potential_energy():.4f}; period "
               f"{setup.period:.4f}; ASELEAF_THREADS={os.environ.get('ASELEAF_THREADS', '1')}",
               flush=True)
+        opt = {} if a.optimizer is None else {"optimizer": a.optimizer}
         r = aseleaf.relax(atoms, fmax=a.fmax, steps=a.steps, checkpoint=ck, resume=ck.is_file(),
+                          **opt,
                           trajectory=traj, traj_interval=2000, checkpoint_interval=500,
                           progress=True)
         run = {"energy": r.energy, "fmax": r.fmax, "steps": r.steps, "converged": r.converged,

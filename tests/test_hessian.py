@@ -6,7 +6,7 @@ import pytest
 
 import aseleaf
 from aseleaf import metric as M
-from aseleaf.hessian import hessian
+from aseleaf.hessian import bond_hessian, hessian
 
 RANDOM_METRIC = M.Tensor(gxx="(1.1 + 0.05*sin(2*pi*x/12) - 0.02*y)**2", gxy="0.03*cos(y)",
                          gyy="1 + 0.01*y*y")
@@ -62,6 +62,22 @@ def test_hessian_times_v_matches_central_differences(kind, project):
         v = np.random.default_rng(seed).standard_normal(3 * len(at))
         fd = _fd_hessian_times(at, v)
         assert np.linalg.norm(h @ v - fd) <= 1e-6 * np.linalg.norm(fd)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("project", [False, True])
+def test_bond_storage_multiplies_as_the_csr_matrix(kind, project):
+    """BondHessian @ v (over the bonds, contact pairs beside them) equals the CSR matrix's
+    product to round-off, for vectors and blocks of columns; its tocsr is that matrix."""
+    at = _sheet(kind)
+    at.get_forces()
+    blocks = bond_hessian(at.calc, at, project=project)
+    csr = hessian(at.calc, at, project=project)
+    v = np.random.default_rng(3).standard_normal((3 * len(at), 2))
+    assert np.abs(blocks @ v[:, 0] - csr @ v[:, 0]).max() <= 1e-12 * np.abs(csr @ v).max()
+    assert np.abs(blocks @ v - csr @ v).max() <= 1e-12 * np.abs(csr @ v).max()
+    assert abs(blocks.tocsr() - csr).max() == 0.0
+    assert blocks.shape == csr.shape
 
 
 def test_contact_adds_its_blocks():

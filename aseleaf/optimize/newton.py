@@ -42,6 +42,10 @@ __all__ = ["LeafNewton", "DESCENTS"]
 #: how LeafNewton descends before its Newton phase: LeafLBFGS's steps, or steps preconditioned
 #: by a factor of the projected Hessian (slower, and on Fig. Membrane_setup into lower minima)
 DESCENTS = ("lbfgs", "projected")
+#: the most steps between tries by default: one factorisation costs about as much as 200
+#: steps at every size measured (80 ms against 0.3-0.6 ms at 4,800 atoms, 1.4 s against
+#: 5-8 ms at 72,000, 45-85 s against 0.23 s at 1.15 M)
+RETRY_STEPS = 200
 
 
 class LeafNewton(LeafLBFGS):
@@ -68,7 +72,7 @@ class LeafNewton(LeafLBFGS):
     retry : int or None
         Steps after a failed try before the next; each further failure doubles them,
         up to 16 × ``retry``.
-        None: max(50, N/100) for N atoms (a factorisation grows faster than a step).
+        None: max(50, N/100) for N atoms, at most ``RETRY_STEPS``.
     newton_maxls : int
         Shrinks of a Newton step before μ is raised.
     cg_maxiter : int
@@ -136,13 +140,14 @@ class LeafNewton(LeafLBFGS):
         self.phase = 0              # 0: L-BFGS, 1: Newton
         self.mu = 0.0               # the shift of the last Newton direction (relative)
         self.next_try = 0           # the step from which a Newton phase may be tried,
-        if self.retry is None:      # a try costs a factorisation, dearer on larger sheets
-            self.retry = max(50, self.optimizable.ndofs() // 300)
+        if self.retry is None:      # a try costs a factorisation: RETRY_STEPS (module)
+            self.retry = min(max(50, self.optimizable.ndofs() // 300), RETRY_STEPS)
         self.gap = self.retry       # and the steps from a failed try to the next
         self.newton_steps = 0       # Newton directions taken
         self.factorizations = 0     # factorisations, failed ones included
         self.fallbacks = 0          # returns from Newton to L-BFGS
         self.cg_solves = 0          # Newton directions by CG on the kept factor
+        self.stale = False          # the last CG did not converge: factor at the next
         self.x_f = np.zeros_like(self.x0)  # where the kept factor was made, with shift mu_f
         self.g_f = np.zeros_like(self.x0)  # and the gradient there (a filter's Hessian has it)
         self.mu_f = 0.0
@@ -163,23 +168,40 @@ class LeafNewton(LeafLBFGS):
         return frechet_period_only(target) and isinstance(
             getattr(target.atoms, "calc", None), _leaf_calculator())
 
-    def _hessian_at(self, x: np.ndarray, g: np.ndarray, project: bool = False):
-        """The Hessian at x (gradient g there) in the optimizer's coordinates."""
-        from ..hessian import bond_pattern, frechet_hessian, hessian
+    def _hessian_at(self, x: np.ndarray, g: np.ndarray, project: bool = False,
+                    csr: bool = False):
+        """The Hessian at x (gradient g there) in the optimizer's coordinates: for plain
+        Atoms a :class:`~aseleaf.hessian.BondHessian` (its CSR matrix with ``csr``), for the
+        filter a CSR matrix."""
+        from ..hessian import bond_hessian, frechet_hessian
 
         atoms = self._plain_atoms()
-        filt = self.optimizable.filterobj if atoms is None else None
-        atoms = atoms if filt is None else filt.atoms
+        if atoms is None:
+            filt = self.optimizable.filterobj
+            pattern, data = self._pattern(filt.atoms, cell=True)
+            return frechet_hessian(filt, g, x=x, project=project, pattern=pattern, out=data)
+        h = self._hessian_blocks = bond_hessian(atoms.calc, atoms, project=project,
+                                                positions=x.reshape(-1, 3),
+                                                out=getattr(self, "_hessian_blocks", None))
+        return self._csr(h) if csr else h
+
+    def _csr(self, h):
+        """A :class:`~aseleaf.hessian.BondHessian` as CSR (on the kept pattern); CSR as is."""
+        from ..hessian import BondHessian
+
+        if not isinstance(h, BondHessian):
+            return h
+        return h.tocsr(*self._pattern(self._plain_atoms(), cell=False))
+
+    def _pattern(self, atoms, cell: bool):
+        """The sheet's BondPattern and a data array for it, made once."""
+        from ..hessian import bond_pattern
+
         pattern = getattr(self, "_hessian_pattern", None)
-        if pattern is None or pattern.n_atoms != len(atoms) or pattern.cell != (filt is not None):
-            pattern = self._hessian_pattern = bond_pattern(atoms.calc.lattice,
-                                                           cell=filt is not None)
+        if pattern is None or pattern.n_atoms != len(atoms) or pattern.cell != cell:
+            pattern = self._hessian_pattern = bond_pattern(atoms.calc.lattice, cell=cell)
             self._hessian_data = pattern.empty()
-        if filt is not None:
-            return frechet_hessian(filt, g, x=x, project=project, pattern=pattern,
-                                   out=self._hessian_data)
-        return hessian(atoms.calc, atoms, project=project, pattern=pattern,
-                       out=self._hessian_data, positions=x.reshape(-1, 3))
+        return pattern, self._hessian_data
 
     def _stiffness(self) -> float:
         target = getattr(self.optimizable, "filterobj", None)
@@ -203,7 +225,7 @@ class LeafNewton(LeafLBFGS):
         solver = self._projected_solver
         if refresh or self.since_p >= self.refresh or not self._kept_ready(
                 solver, self.x_p, self.g_p, self.mu_p, project=True):
-            h = self._hessian_at(self.x0, self.g0, project=True)
+            h = self._hessian_at(self.x0, self.g0, project=True, csr=True)
             mu = self.shift
             while True:
                 self.factorizations += 1
@@ -232,7 +254,8 @@ class LeafNewton(LeafLBFGS):
         if not mu > 0:
             return False
         self.factorizations += 1
-        return solver.factor(self._hessian_at(x, g, project=project), mu * self._stiffness())
+        return solver.factor(self._hessian_at(x, g, project=project, csr=True),
+                             mu * self._stiffness())
 
     def _newton_ready(self) -> bool:
         if not self._hessian_available():
@@ -246,32 +269,38 @@ class LeafNewton(LeafLBFGS):
 
         Unless ``fresh``, the system is first solved by conjugate gradients
         preconditioned by the factor kept from an earlier point (at most
-        ``cg_maxiter`` iterations, to a residual min(0.1, √fmax) of |g|); only
-        when that fails is H(x₀) + μI factored anew.
+        ``cg_maxiter`` iterations, to a residual min(0.1, √fmax) of |g|). When it
+        does not get there its last iterate is the direction all the same, and the
+        next direction factors H(x₀) + μI anew; when it meets non-positive curvature
+        the factor is made anew at once.
         """
         mu = max(mu, self.shift)
         scale = self._stiffness()
         d = None
-        kept = not fresh and self.phase == 1 and self.cg_maxiter > 0 and self._kept_ready(
+        kept = not (fresh or self.stale) and self.phase == 1 and self.cg_maxiter > 0 and \
+            self._kept_ready(
             self._solver, self.x_f, self.g_f, self.mu_f, project=False)  # before h: one buffer
         h = self._hessian_at(self.x0, self.g0)
         if kept:
             tol = min(0.1, float(np.sqrt(np.sqrt(max_norm2(self.g0)))))
-            d = _pcg(h, mu * scale, -self.g0, self._solver.solve, tol, self.cg_maxiter)
+            d, converged = _pcg(h, mu * scale, -self.g0, self._solver.solve, tol,
+                                self.cg_maxiter)
             self.cg_solves += d is not None
+            self.stale = not converged  # a direction all the same; the next one factors
         if d is None:
             if self.phase == 0:  # a try: one factorisation tells whether H is near PD
                 mu = max(mu, self.try_shift)
+            a = self._csr(h)
             while True:
                 self.factorizations += 1
-                if self._solver.factor(h, mu * scale):
+                if self._solver.factor(a, mu * scale):
                     break
                 mu *= 10.0
                 if mu > self.max_shift or self.phase == 0:
                     return self._leave_newton()
             self.x_f[:] = self.x0
             self.g_f[:] = self.g0
-            self.mu_f = mu
+            self.mu_f, self.stale = mu, False
             d = -self._solver.solve(self.g0)
         dg = float(d @ self.g0)
         if not dg < 0:
@@ -322,8 +351,10 @@ class LeafNewton(LeafLBFGS):
 
 
 def _pcg(h, beta: float, b: np.ndarray, precondition, tol: float, maxiter: int):
-    """x with |(h + βI)x − b| ≤ tol·|b| by preconditioned CG; None if it does not get
-    there in ``maxiter`` iterations or meets a direction of non-positive curvature."""
+    """(x, converged): x with |(h + βI)x − b| ≤ tol·|b| by preconditioned CG, or its last
+    iterate after ``maxiter`` iterations (still a descent direction for the quadratic:
+    CG's iterates lower it monotonically from x = 0); (None, False) on a direction of
+    non-positive curvature."""
     x = np.zeros_like(b)
     r = b.copy()
     z = precondition(r)
@@ -334,16 +365,16 @@ def _pcg(h, beta: float, b: np.ndarray, precondition, tol: float, maxiter: int):
         q = h @ p + beta * p
         curvature = float(p @ q)
         if not curvature > 0:
-            return None
+            return None, False
         alpha = rz / curvature
         x += alpha * p
         r -= alpha * q
         if np.linalg.norm(r) <= bound:
-            return x
+            return x, True
         z = precondition(r)
         rz, rz_old = float(r @ z), rz
         p = z + (rz / rz_old) * p
-    return None
+    return x, False
 
 
 def _leaf_calculator():

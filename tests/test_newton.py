@@ -8,7 +8,7 @@ import aseleaf
 from aseleaf.checkpoint import optimizer_state, restore_optimizer_state
 from aseleaf.cholesky import BACKENDS, Cholesky, default_backend
 from aseleaf.optimize import LeafLBFGS
-from aseleaf.optimize.newton import LeafNewton
+from aseleaf.optimize.newton import LeafNewton, _steihaug
 from aseleaf.optimizers import OPTIMIZERS
 
 
@@ -90,13 +90,14 @@ def test_relax_uses_it_by_name_and_keeps_energy_going_down():
     assert np.all(np.diff(accepted[1:]) <= 4e-16 * abs(accepted[1]))
 
 
-def test_state_round_trips_through_the_checkpoint_capture_in_the_newton_phase():
+@pytest.mark.parametrize("trust", [False, True])
+def test_state_round_trips_through_the_checkpoint_capture_in_the_newton_phase(trust):
     a, b = _strip(), _strip()
-    oa = LeafNewton(a, logfile=None)
+    oa = LeafNewton(a, logfile=None, trust=trust)
     while oa.phase == 0:  # into the Newton phase
         oa.run(fmax=1e-12, steps=5)
     oa.run(fmax=1e-12, steps=1)
-    ob = LeafNewton(b, logfile=None)
+    ob = LeafNewton(b, logfile=None, trust=trust)
     restore_optimizer_state(ob, optimizer_state(oa))
     b.positions = a.positions
     ob.nsteps = oa.nsteps
@@ -106,9 +107,13 @@ def test_state_round_trips_through_the_checkpoint_capture_in_the_newton_phase():
     np.testing.assert_array_equal(a.positions, b.positions)
 
 
-def test_resumed_relax_follows_the_uninterrupted_one_through_the_newton_phase(tmp_path):
+@pytest.mark.parametrize("trust", [False, True])
+def test_resumed_relax_follows_the_uninterrupted_one_through_the_newton_phase(tmp_path,
+                                                                              monkeypatch,
+                                                                              trust):
     """Stopped two Newton steps in, resumed from the checkpoint: the factor is rebuilt from
     the saved point and the run ends where the uninterrupted one does, step for step."""
+    monkeypatch.setitem(LeafNewton.defaults, "trust", trust)
     kw = dict(fmax=1e-10, optimizer="LeafNewton", progress=False, handle_signals=False)
     ref = _strip()
     opt = LeafNewton(ref, logfile=None)
@@ -150,18 +155,50 @@ def test_bad_parameters_are_refused():
         LeafNewton(_strip(), logfile=None, shift=1.0, max_shift=1e-3)
 
 
-def test_trust_raises_the_shift_instead_of_cutting_the_step():
-    """trust=True: a Newton step longer than maxstep is solved again with 10× μ, so a
-    Newton trial is cut back only when μ has reached max_shift (stp = 1 otherwise)."""
+def _quadratic(eigenvalues, seed=0):
+    """A random symmetric matrix with the given eigenvalues, a gradient and the SPD M."""
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.standard_normal((len(eigenvalues),) * 2))
+    h = q @ np.diag(eigenvalues) @ q.T
+    m = q @ np.diag(np.abs(eigenvalues) + 0.5) @ q.T  # a preconditioner unlike h
+    return h, rng.standard_normal(len(eigenvalues)), m
+
+
+def test_steihaug_interior_is_the_newton_step():
+    """SPD and a radius larger than the Newton step: CG ends inside, at −h⁻¹g."""
+    h, g, m = _quadratic(np.linspace(0.5, 4.0, 12))
+    d, end, _ = _steihaug(h, g, lambda r: np.linalg.solve(m, r), 1e6, 1e-12, 50)
+    assert end == "interior"
+    np.testing.assert_allclose(d, -np.linalg.solve(h, g), rtol=1e-9)
+
+
+@pytest.mark.parametrize("spectrum,end", [((0.5, 4.0), "boundary"), ((-1.0, 4.0), "curvature")])
+def test_steihaug_stops_on_the_boundary_of_the_m_norm_ball(spectrum, end):
+    """A small radius (SPD), or negative curvature met: |d|_M = δ exactly and the model
+    falls (gᵀd + ½dᵀhd < 0)."""
+    h, g, m = _quadratic(np.linspace(*spectrum, 12), seed=2)
+    delta = 0.05 if end == "boundary" else 1e3
+    d, got, _ = _steihaug(h, g, lambda r: np.linalg.solve(m, r), delta, 1e-12, 50)
+    assert got == end
+    assert np.sqrt(d @ m @ d) == pytest.approx(delta, rel=1e-10)
+    assert g @ d + 0.5 * d @ h @ d < 0
+
+
+def test_trust_region_takes_trials_by_the_models_fit_and_converges():
+    """trust=True: an accepted Newton trial has ρ > η, a rejected one shrinks Δ fourfold;
+    the strip converges to fmax 1e-10 with one factorisation per few Newton steps."""
     at = _strip()
-    opt = LeafNewton(at, logfile=None, trust=True, maxstep=0.05)
-    trials = []
+    opt = LeafNewton(at, logfile=None, trust=True, cg_maxiter=30)
+    seen = []
     for _ in opt.irun(fmax=1e-10, steps=3000):
-        if opt.phase == 1 and opt.nls == 0:
-            trials.append((opt.stp, opt.mu))
-    assert opt.newton_steps > 0 and any(stp == 1.0 for stp, _ in trials)
-    assert all(stp == 1.0 or 10 * mu > opt.max_shift for stp, mu in trials)
+        if opt.phase == 1:
+            seen.append((opt.nls, opt.delta))
+    assert opt.newton_steps > 0 and opt.factorizations < opt.newton_steps
     assert np.sqrt((at.get_forces() ** 2).sum(1).max()) < 1e-10
+    rejected = [(a, b) for a, b in zip(seen, seen[1:], strict=False) if b[0] == a[0] + 1]
+    assert rejected  # this strip's last steps meet the energy's rounding
+    for (_, delta0), (_, delta1) in rejected:
+        assert delta1 == pytest.approx(delta0 / 4)
 
 
 def test_newton_phase_with_self_contact():

@@ -463,15 +463,19 @@ class LeafLBFGS(OneCallOptimizer):
             gradient = self.optimizable.get_gradient()
         g = np.ascontiguousarray(gradient, dtype=np.float64).reshape(-1)
         f = self.value()
-        tol = 4 * np.finfo(float).eps * abs(self.f0)
         if not self.searching:                       # the first step: x0 is here
             self.x0[:] = self.optimizable.get_x()
             self._accept(f, g, pair=False)
-        elif f <= self.f0 + self.c1 * self.stp * self.dg0 + tol:
+        elif self._acceptable(f):
             self._accept(f, g, pair=True)
         else:
             self._shrink(f, g)
         self.set_x(self.x)
+
+    def _acceptable(self, f: float) -> bool:
+        """Armijo's test of the trial's energy f, allowing a few ulps of rounding of E₀."""
+        tol = 4 * np.finfo(float).eps * abs(self.f0)
+        return f <= self.f0 + self.c1 * self.stp * self.dg0 + tol
 
     def _accept(self, f: float, g: np.ndarray, pair: bool) -> None:
         """Make the trial point x₀ and send out the first trial along a new direction."""

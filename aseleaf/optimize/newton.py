@@ -22,7 +22,8 @@ trial is x₀ + αd with LeafLBFGS's Armijo test and cubic backtracking. After
 minimum) the run returns to L-BFGS. After the first Newton step the system
 is solved by conjugate gradients preconditioned by the kept factor, and
 factored anew only when that does not converge in ``cg_maxiter`` iterations.
-``trust=True`` raises μ until a step fits ``maxstep`` instead of cutting it.
+``trust=True`` makes the Newton phase a trust region (Steihaug–Toint CG on
+the exact Hessian in the kept factor's norm), which follows negative curvature.
 ``descent="projected"`` replaces the L-BFGS steps by steps on factors of the
 clamped Hessian H⁺ (slower; on Fig. `Membrane_setup` they end in lower minima:
 docs/second_order.md). A checkpoint saves the points (and gradients) the
@@ -46,6 +47,9 @@ DESCENTS = ("lbfgs", "projected")
 #: steps at every size measured (80 ms against 0.3-0.6 ms at 4,800 atoms, 1.4 s against
 #: 5-8 ms at 72,000, 45-85 s against 0.23 s at 1.15 M)
 RETRY_STEPS = 200
+#: a trust-region trial is taken when the energy falls by more than this part of the model's
+#: decrease
+REGION_ETA = 0.1
 
 
 class LeafNewton(LeafLBFGS):
@@ -67,8 +71,11 @@ class LeafNewton(LeafLBFGS):
         The μ (relative) of a try from L-BFGS: the Hessian is near enough positive
         definite when H + μI factors.
     trust : bool
-        A Newton step longer than ``maxstep`` raises μ (a fresh factor) until it fits,
-        as in Levenberg–Marquardt, instead of being cut back along its direction.
+        The Newton phase as a trust region instead of a line search: each trial is the
+        Steihaug–Toint CG step on the exact (possibly indefinite) Hessian within a
+        radius Δ in the norm of the kept factor (``try_shift`` or more), taken when the
+        energy falls by more than ``REGION_ETA`` of the model's decrease; Δ doubles
+        after a good trial on the boundary and shrinks fourfold after a poor one.
     retry : int or None
         Steps after a failed try before the next; each further failure doubles them,
         up to 16 × ``retry``.
@@ -148,6 +155,9 @@ class LeafNewton(LeafLBFGS):
         self.fallbacks = 0          # returns from Newton to L-BFGS
         self.cg_solves = 0          # Newton directions by CG on the kept factor
         self.stale = False          # the last CG did not converge: factor at the next
+        self.delta = 0.0            # trust=True: the radius (M-norm), the model's decrease
+        self.pred = self.rho = 0.0  # at the trial and the ratio of the real one to it,
+        self.boundary = False       # and whether the trial is on the boundary
         self.x_f = np.zeros_like(self.x0)  # where the kept factor was made, with shift mu_f
         self.g_f = np.zeros_like(self.x0)  # and the gradient there (a filter's Hessian has it)
         self.mu_f = 0.0
@@ -274,6 +284,8 @@ class LeafNewton(LeafLBFGS):
         next direction factors H(x₀) + μI anew; when it meets non-positive curvature
         the factor is made anew at once.
         """
+        if self.trust:
+            return self._region_direction(fresh)
         mu = max(mu, self.shift)
         scale = self._stiffness()
         d = None
@@ -306,10 +318,6 @@ class LeafNewton(LeafLBFGS):
         if not dg < 0:
             return self._leave_newton()
         longest = float(np.sqrt(max_norm2(d)))
-        if self.trust and longest > self.maxstep and 10.0 * mu <= self.max_shift:
-            # longer than the trust region (maxstep): a larger shift, not a cut step
-            self.phase = 1
-            return self._newton_direction(10.0 * mu, fresh=True)
         self.phase, self.mu, self.k = 1, mu, 0   # the L-BFGS history starts afresh after
         self.newton_steps += 1
         self.d[:] = d
@@ -318,6 +326,65 @@ class LeafNewton(LeafLBFGS):
         _trial(self.x0, self.d, self.stp, self.x)
         self.searching, self.nls = True, 0
         return True
+
+    def _region_direction(self, fresh: bool = False) -> bool:
+        """A trust-region trial from x₀ (``trust=True``): Steihaug–Toint CG on the exact
+        Hessian H(x₀), preconditioned by the kept factor M = H(x_f) + μI and within
+        |d|_M ≤ Δ; a direction of negative curvature is followed to the boundary. The
+        factor is made anew (μ ≥ ``try_shift``) when entering, when CG ran out of
+        ``cg_maxiter`` iterations or needed more than half of them, and on ``fresh``."""
+        scale = self._stiffness()
+        entering = self.phase == 0
+        kept = not (entering or fresh or self.stale) and self._kept_ready(
+            self._solver, self.x_f, self.g_f, self.mu_f, project=False)  # before h: one buffer
+        h = self._hessian_at(self.x0, self.g0)
+        if not kept:
+            a = self._csr(h)
+            mu = self.try_shift
+            while True:
+                self.factorizations += 1
+                if self._solver.factor(a, mu * scale):
+                    break
+                mu *= 10.0
+                if mu > self.max_shift or entering:
+                    return self._leave_newton()
+            self.x_f[:] = self.x0
+            self.g_f[:] = self.g0
+            self.mu_f, self.stale = mu, False
+        if entering:  # Δ: the Newton step on M, cut to maxstep, measured in M's norm
+            d0 = -self._solver.solve(self.g0)
+            longest = float(np.sqrt(max_norm2(d0)))
+            cut = min(1.0, self.maxstep / longest) if longest > 0 else 1.0
+            self.delta = cut * float(np.sqrt(max(-(d0 @ self.g0), 0.0)))
+        tol = min(0.1, float(np.sqrt(np.sqrt(max_norm2(self.g0)))))
+        d, end, iters = _steihaug(h, self.g0, self._solver.solve, self.delta, tol,
+                                  self.cg_maxiter)
+        self.cg_solves += 1
+        self.stale = end == "maxiter" or (end == "interior" and 2 * iters > self.cg_maxiter)
+        self.boundary = end != "interior"
+        self.pred = -float(d @ self.g0 + 0.5 * (d @ (h @ d)))  # the model's decrease
+        if not self.pred > 0:
+            return self._leave_newton()
+        self.phase, self.k = 1, 0
+        self.newton_steps += 1
+        self.d[:] = d
+        self.dg0 = float(d @ self.g0)
+        self.stp = 1.0
+        _trial(self.x0, self.d, 1.0, self.x)
+        self.searching, self.nls = True, 0
+        return True
+
+    def _acceptable(self, f: float) -> bool:
+        """Armijo's test; for a trust-region trial ρ = (E₀ − f)/(the model's decrease) > η,
+        ρ taken as 1 (or 0) when that decrease is below the energy's rounding."""
+        if not (self.trust and self.phase == 1):
+            return super()._acceptable(f)
+        tol = 4 * np.finfo(float).eps * abs(self.f0)
+        if self.pred <= 100.0 * tol:
+            self.rho = 1.0 if f <= self.f0 + tol else 0.0
+        else:
+            self.rho = (self.f0 - f) / self.pred
+        return self.rho > REGION_ETA
 
     def _leave_newton(self) -> bool:
         """Back to (or on with) L-BFGS; a history dropped in the Newton phase starts afresh."""
@@ -332,11 +399,28 @@ class LeafNewton(LeafLBFGS):
         return False
 
     def _accept(self, f: float, g: np.ndarray, pair: bool) -> None:
-        if self.phase == 1 and self.nls == 0 and self.stp == 1.0:
+        if self.trust and self.phase == 1 and pair:  # the radius follows the model's fit
+            if self.rho < 0.25:
+                self.delta *= 0.25
+            elif self.rho > 0.75 and self.boundary:
+                self.delta *= 2.0
+        elif self.phase == 1 and self.nls == 0 and self.stp == 1.0:
             self.mu = max(self.mu / 10.0, self.shift)  # a full step taken: trust it more
         super()._accept(f, g, pair)
 
     def _shrink(self, f: float, g: np.ndarray) -> None:
+        if self.trust and self.phase == 1:  # a rejected trust-region trial: Δ/4, from x₀
+            self.delta *= 0.25
+            rejected = self.nls + 1
+            if rejected > self.newton_maxls:
+                self._leave_newton()
+                super()._direction()
+                return
+            if self._region_direction():
+                self.nls = rejected
+            else:
+                super()._direction()
+            return
         if self.phase == 0 and self.descent == "projected" and self.nls == 0 \
                 and self.since_p >= self.refresh_age:  # an old factor's step failed: renew it
             self._projected_direction(refresh=True)
@@ -375,6 +459,47 @@ def _pcg(h, beta: float, b: np.ndarray, precondition, tol: float, maxiter: int):
         rz, rz_old = float(r @ z), rz
         p = z + (rz / rz_old) * p
     return x, False
+
+
+def _steihaug(h, g: np.ndarray, precondition, delta: float, tol: float, maxiter: int):
+    """(d, end, iterations): the Steihaug–Toint CG minimiser of gᵀd + ½dᵀhd over |d|_M ≤ δ,
+    M the preconditioner (``precondition`` applies M⁻¹; Conn, Gould & Toint, Trust-Region
+    Methods, Alg. 7.5.1). ``end`` is "interior" (|hd + g| ≤ tol·|g|), "boundary",
+    "curvature" (a direction of non-positive curvature, followed to the boundary) or
+    "maxiter" (the last iterate)."""
+    d = np.zeros_like(g)
+    r = -g
+    z = precondition(r)
+    p = z.copy()
+    rz = float(r @ z)
+    dmd = dmp = 0.0          # |d|²_M, dᵀMp
+    pmp = rz                 # |p|²_M
+    bound = tol * float(np.linalg.norm(g))
+
+    def to_boundary():
+        disc = dmp * dmp + pmp * (delta * delta - dmd)
+        return d + ((-dmp + np.sqrt(max(disc, 0.0))) / pmp) * p
+
+    for k in range(maxiter):
+        hp = h @ p
+        curvature = float(p @ hp)
+        if not curvature > 0:
+            return to_boundary(), "curvature", k + 1
+        alpha = rz / curvature
+        if dmd + 2.0 * alpha * dmp + alpha * alpha * pmp >= delta * delta:
+            return to_boundary(), "boundary", k + 1
+        d = d + alpha * p
+        dmd += 2.0 * alpha * dmp + alpha * alpha * pmp
+        r = r - alpha * hp
+        if np.linalg.norm(r) <= bound:
+            return d, "interior", k + 1
+        z = precondition(r)
+        rz, rz_old = float(r @ z), rz
+        beta = rz / rz_old
+        dmp = beta * (dmp + alpha * pmp)
+        pmp = rz + beta * beta * pmp
+        p = z + beta * p
+    return d, "maxiter", maxiter
 
 
 def _leaf_calculator():

@@ -49,10 +49,14 @@ def _strip():
     return at
 
 
-def _membrane(full: bool):
+def _membrane(full: bool, contact: bool = False):
+    from dataclasses import replace
+
+    from aseleaf.contact import resolve
     from aseleaf.figures import membrane_setup as ms
 
-    at = ms._sheet(ms.FULL if full else ms.QUICK)
+    setup = ms.FULL if full else ms.QUICK
+    at = ms._sheet(replace(setup, contact=resolve(True)) if contact else setup)
     at.get_forces()
     return at
 
@@ -66,7 +70,7 @@ def _trumpet():
 
 
 SHEETS = {"strip": _strip, "quick": lambda: _membrane(False), "full": lambda: _membrane(True),
-          "trumpet": _trumpet}
+          "trumpet": _trumpet, "quick_contact": lambda: _membrane(False, contact=True)}
 
 
 def run(make, name: str, fmax: float, steps: int = 300_000, **kwargs) -> dict:

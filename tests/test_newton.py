@@ -185,18 +185,30 @@ def test_steihaug_stops_on_the_boundary_of_the_m_norm_ball(spectrum, end):
 
 
 def test_trust_region_takes_trials_by_the_models_fit_and_converges():
-    """trust=True: an accepted Newton trial has ρ > η, a rejected one shrinks Δ fourfold;
-    the strip converges to fmax 1e-10 with one factorisation per few Newton steps."""
+    """trust=True: a rejected trial shrinks Δ fourfold and is tried again from x₀; the
+    strip converges to fmax 1e-10 with one factorisation per few Newton steps. The
+    first trust-region trial is rejected by hand (a CPU's rounding decides whether a
+    real one is), so that the Δ/4 rule is always exercised."""
+
+    class RejectFirst(LeafNewton):
+        def _acceptable(self, f):
+            ok = super()._acceptable(f)
+            if self.phase == 1 and not self.forced:
+                self.forced, self.rho = True, 0.0
+                return False
+            return ok
+
     at = _strip()
-    opt = LeafNewton(at, logfile=None, trust=True, cg_maxiter=30)
+    opt = RejectFirst(at, logfile=None, trust=True, cg_maxiter=30)
+    opt.forced = False
     seen = []
     for _ in opt.irun(fmax=1e-10, steps=3000):
         if opt.phase == 1:
             seen.append((opt.nls, opt.delta))
-    assert opt.newton_steps > 0 and opt.factorizations < opt.newton_steps
+    assert opt.forced and opt.newton_steps > 0 and opt.factorizations < opt.newton_steps
     assert np.sqrt((at.get_forces() ** 2).sum(1).max()) < 1e-10
     rejected = [(a, b) for a, b in zip(seen, seen[1:], strict=False) if b[0] == a[0] + 1]
-    assert rejected  # this strip's last steps meet the energy's rounding
+    assert rejected
     for (_, delta0), (_, delta1) in rejected:
         assert delta1 == pytest.approx(delta0 / 4)
 

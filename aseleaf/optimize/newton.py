@@ -338,15 +338,15 @@ class LeafNewton(LeafLBFGS):
         kept = not (entering or fresh or self.stale) and self._kept_ready(
             self._solver, self.x_f, self.g_f, self.mu_f, project=False)  # before h: one buffer
         h = self._hessian_at(self.x0, self.g0)
-        if not kept:
+        if not kept:  # the smallest μ ≥ try_shift, from a tenth of the last, that factors
             a = self._csr(h)
-            mu = self.try_shift
+            mu = self.try_shift if entering else max(self.mu_f / 10.0, self.try_shift)
             while True:
                 self.factorizations += 1
                 if self._solver.factor(a, mu * scale):
                     break
                 mu *= 10.0
-                if mu > self.max_shift or entering:
+                if mu > self.max_shift:
                     return self._leave_newton()
             self.x_f[:] = self.x0
             self.g_f[:] = self.g0

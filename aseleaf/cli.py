@@ -23,6 +23,7 @@ or SIGTERM after writing its state.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -43,6 +44,47 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command ``argv``; its exit code. Ctrl-C or SIGTERM at any moment (imports, kernel
+    compilation, the start shape, the run) is one line on stderr and exit 130."""
+    with _sigterm_interrupts():
+        try:
+            args = _parser().parse_args(argv)
+            return int(args.func(args) or 0)
+        except InputError as exc:
+            msg = " ".join(str(exc).split()) if "\n" not in str(exc) else str(exc)
+            print(f"aseleaf: error: {msg}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except OSError as exc:
+            print(f"aseleaf: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside a relaxation's loop
+            print(f"aseleaf: stopped{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
+            return EXIT_INTERRUPTED
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts():
+    """SIGTERM raises KeyboardInterrupt("SIGTERM") as Ctrl-C does (in the main thread only);
+    a relaxation's loop installs its own handlers for both, which stop it cleanly."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handle(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+
+    old = signal.signal(signal.SIGTERM, handle)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _parser() -> _Parser:
     parser = _Parser(prog="aseleaf", description="Shapes of thin sheets with an imposed "
                      "metric (Marder, 'The Shape of the Edge of a Leaf').")
     from . import __version__
@@ -103,20 +145,7 @@ def main(argv: list[str] | None = None) -> int:
                         f"for sheets up to {INFO_STABILITY_ATOMS} atoms)")
     p.set_defaults(func=cmd_info)
 
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except InputError as exc:
-        msg = " ".join(str(exc).split()) if "\n" not in str(exc) else str(exc)
-        print(f"aseleaf: error: {msg}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as exc:
-        print(f"aseleaf: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM during a multi-stage job
-        print(f"aseleaf: stopped{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    return parser
 
 
 RELAX_FILES = ("leaf.traj", "summary.json", "checkpoint.npz", "relax.log")

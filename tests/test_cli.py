@@ -302,3 +302,51 @@ def test_plot_refuses_a_trajectory_that_is_not_aseleafs(tmp_path, capsys):
         assert main(command) == 2
         assert "was not written by aseleaf" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["water.traj"]
+
+
+BIG = SMALL.replace("nx = 16", "nx = 200").replace("ny = 4", "ny = 40").replace(
+    "steps = 100", "steps = 100000").replace("fmax = 1e-3", "fmax = 1e-12")
+
+
+def test_ctrl_c_during_start_up_is_one_line_and_exit_130(tmp_path, capsys, monkeypatch):
+    """KeyboardInterrupt while the sheet is built (or a kernel compiles, or the start shape is
+    made) is the same one line and exit 130 as one during the run, and creates no folder."""
+    import aseleaf.sheet
+    from aseleaf.cli import EXIT_INTERRUPTED
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(aseleaf.sheet, "make_sheet", interrupted)
+    cfg = _write(tmp_path, SMALL)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == EXIT_INTERRUPTED
+    assert capsys.readouterr().err == "aseleaf: stopped\n"
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("sig, after", [("SIGINT", 0.3), ("SIGTERM", 0.3),
+                                        pytest.param("SIGINT", 1.0, marks=pytest.mark.slow),
+                                        pytest.param("SIGTERM", 1.0, marks=pytest.mark.slow)])
+def test_a_signal_at_start_up_is_one_line_and_exit_130(tmp_path, sig, after):
+    """The command as a user runs it, signalled while it imports NumPy, ASE and Numba (0.3 s)
+    or builds the 16,000-atom sheet and its start (1 s): never a traceback."""
+    import signal
+    import time
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("aseleaf")
+    cmd = [str(script)] if script.exists() else [
+        sys.executable, "-c", "import sys; from aseleaf.cli import main; sys.exit(main())"]
+    cfg = _write(tmp_path, BIG)
+    p = subprocess.Popen([*cmd, "relax", str(cfg), "--out", str(tmp_path / "o"), "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(after)
+    p.send_signal(getattr(signal, sig))
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and all(line.startswith("aseleaf") for line in
+                                          err.splitlines()), err
+    if "aseleaf: stopped" in err:  # before the run's loop: that line and nothing else
+        assert err.splitlines()[-1] in ("aseleaf: stopped", "aseleaf: stopped: SIGTERM")
+    else:  # in the loop: stopped cleanly, its state written
+        assert out.startswith("interrupted:")

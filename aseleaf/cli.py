@@ -157,6 +157,7 @@ def cmd_relax(args) -> int:
     paths = {name: out / name for name in RELAX_FILES}
     cfg = _resumed_config(args, paths) if args.resume else _new_config(args, paths)
     atoms = cfg.build()
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     if not args.resume:
         for n in ("summary.json", "checkpoint.npz"):
@@ -164,7 +165,14 @@ def cmd_relax(args) -> int:
         for f in out.glob("checkpoint.stage*.npz"):
             f.unlink()
     _announce(cfg, atoms, paths, args)
-    summary, code = _run_relax(cfg, atoms, paths, args)
+    try:
+        summary, code = _run_relax(cfg, atoms, paths, args)
+    except BaseException:  # refused or stopped before the run wrote its state
+        if created and not any(paths[n].exists() for n in ("leaf.traj", "checkpoint.npz")):
+            paths["relax.log"].unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
     summary["status"] = {0: "converged", EXIT_NOT_CONVERGED: "not converged",
                          EXIT_DIVERGED: "diverged", EXIT_INTERRUPTED: "interrupted"}[code]
     summary.update({"energy_unit": "K a^3", "config": cfg.todict(),
@@ -225,11 +233,11 @@ def _resumed_config(args, paths: dict[str, Path]):
 
     saved = ck.load(paths["checkpoint.npz"])
     saved_cfg = saved["meta"]["user"]["config"]
-    if args.config:
-        cfg = load_config(args.config)
+    if args.config:  # files=False: the run's start (relax.initial) is not read again
+        cfg = load_config(args.config, files=False)
     else:
         relax_cfg = {**saved_cfg["relax"], "steps": saved["target_steps"]}
-        cfg = parse_config({**saved_cfg, "relax": relax_cfg})
+        cfg = parse_config({**saved_cfg, "relax": relax_cfg}, files=False)
     changed = [f"{k}: {a!r} -> {b!r}" for k, a, b in _config_changes(saved_cfg, cfg.todict())]
     if changed:
         raise InputError(f"cannot resume {str(paths['checkpoint.npz'].parent)!r}: the config "

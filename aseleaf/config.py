@@ -52,7 +52,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["RunConfig", "load_config", "read_toml", "parse_config", "DEFAULTS"]
+__all__ = ["RunConfig", "load_config", "read_toml", "parse_config", "sheet_problems",
+           "DEFAULTS"]
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "sheet": {"geometry": "strip", "nx": 200, "ny": 12, "layers": 2, "period": None,
@@ -105,9 +106,9 @@ class RunConfig:
         return make_sheet(SheetSpec(**s), self.metric, K=K, contact=self.contact)
 
 
-def load_config(path: str | Path) -> RunConfig:
-    """Read and validate a TOML config file."""
-    return parse_config(read_toml(path), base=Path(path).parent)
+def load_config(path: str | Path, files: bool = True) -> RunConfig:
+    """Read and validate a TOML config file (``files``: as :func:`parse_config`)."""
+    return parse_config(read_toml(path), base=Path(path).parent, files=files)
 
 
 def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
@@ -125,8 +126,13 @@ def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
         raise InputError(f"{str(path)!r} is not valid TOML: {exc}") from None
 
 
-def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
-    """Validate a config dict, listing every problem in one :class:`InputError`."""
+def parse_config(data: dict[str, Any], base: Path | None = None, files: bool = True
+                 ) -> RunConfig:
+    """Validate a config dict, listing every problem in one :class:`InputError`.
+
+    A relative ``relax.initial`` trajectory is taken from ``base``; with ``files`` it must
+    be an aseleaf trajectory of the sheet's atom count (a resumed run does not read it).
+    Whether the metric is positive definite on the sheet is :func:`sheet_problems`."""
     errors: list[str] = []
     for section in sorted(set(data) - {"sheet", "metric", "relax", "start", "contact",
                                        "stage"}):
@@ -155,6 +161,12 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
         if not (sheet["K"] > 0 and math.isfinite(sheet["K"])):
             errors.append(f"sheet.K = {sheet['K']!r} must be a positive number")
     errors += _relax_problems(relax)
+    initial = relax["initial"]
+    if isinstance(initial, str) and initial.endswith(".traj"):
+        if base is not None:
+            relax["initial"] = str((base / initial).resolve())
+        if files:
+            errors += _initial_problems(initial, relax["initial"], sheet, errors)
     stages = _stages(data.get("stage", []), relax, errors)
     if relax["free_period"] and sheet.get("period") is None:
         errors.append("relax.free_period = true needs sheet.period (an x-periodic strip)")
@@ -182,10 +194,39 @@ def parse_config(data: dict[str, Any], base: Path | None = None) -> RunConfig:
         raise InputError(f"invalid config: {errors[0]}")
     if errors:
         raise InputError(f"invalid config, {len(errors)} problems:\n  - " + "\n  - ".join(errors))
-    if isinstance(relax["initial"], str) and relax["initial"].endswith(".traj") and base:
-        relax["initial"] = str((base / relax["initial"]).resolve())
     return RunConfig(sheet=sheet, metric=metric, relax=relax, start=dict(start), source=data,
                      contact=contact, stages=stages)
+
+
+def sheet_problems(config: RunConfig) -> list[str]:
+    """What building ``config``'s sheet would refuse: the metric not finite and positive
+    definite at an atom or bond midpoint (the check of :meth:`RunConfig.build`, done alone)."""
+    from .lattice import SheetSpec, build_lattice
+
+    try:
+        build_lattice(SheetSpec(**{k: v for k, v in config.sheet.items() if k != "K"}),
+                      config.metric)
+    except InputError as exc:
+        return [f"metric: {exc}"]
+    return []
+
+
+def _initial_problems(given: str, path: str, sheet: dict[str, Any],
+                      errors: list[str]) -> list[str]:
+    """A relax.initial trajectory: readable, written by aseleaf, as many atoms as the sheet."""
+    from .io import read_leaf_frame
+
+    try:
+        frame, _ = read_leaf_frame(path)
+    except InputError as exc:
+        return [f"relax.initial = {given!r}: {exc}"]
+    if any(e.startswith("sheet") for e in errors):
+        return []
+    n = sheet["nx"] * sheet["ny"] * sheet["layers"]
+    if len(frame) != n:
+        return [f"relax.initial = {given!r} holds {len(frame)} atoms; this sheet has {n} "
+                f"({sheet['nx']} × {sheet['ny']} × {sheet['layers']})"]
+    return []
 
 
 def _stages(given: Any, relax: dict[str, Any], errors: list[str]) -> list[dict[str, Any]]:

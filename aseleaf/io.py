@@ -14,7 +14,7 @@ from ase import Atoms
 from .calculator import LeafCalculator
 from .errors import InputError
 
-__all__ = ["load", "read_frames", "write_json_atomic", "AtomicPath", "jsonable"]
+__all__ = ["load", "read_leaf_frame", "read_frames", "write_json_atomic", "AtomicPath", "jsonable"]
 
 
 def read_frames(path: str | Path, index: int | slice = -1):
@@ -83,6 +83,19 @@ def jsonable(x):
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
+def read_leaf_frame(path: str | Path, index: int = -1) -> tuple[Atoms, dict[str, Any]]:
+    """Frame ``index`` of a trajectory written by aseleaf, as read, and its LeafCalculator's
+    parameters (sheet, metric, K, contact); an :class:`InputError` for a missing, corrupt or
+    foreign file. No sheet is built: :func:`load` does that."""
+    atoms, _ = read_frames(path, index)
+    calc = atoms.calc
+    params = getattr(calc, "parameters", None) or {}
+    if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
+        raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
+                         "LeafCalculator sheet and metric")
+    return atoms, params
+
+
 def load(path: str | Path, index: int = -1) -> Atoms:
     """Frame ``index`` of a trajectory written by aseleaf, with its LeafCalculator rebuilt.
 
@@ -109,12 +122,7 @@ def load(path: str | Path, index: int = -1) -> Atoms:
         For a missing, corrupt or foreign file, or a frame whose atom count
         does not match its sheet.
     """
-    atoms, _ = read_frames(path, index)
-    calc = atoms.calc
-    params = getattr(calc, "parameters", None) or {}
-    if getattr(calc, "name", None) != "leafcalculator" or not {"sheet", "metric"} <= set(params):
-        raise InputError(f"{str(path)!r} was not written by aseleaf: its frames carry no "
-                         "LeafCalculator sheet and metric")
+    atoms, params = read_leaf_frame(path, index)
     contact = params.get("contact")
     new = LeafCalculator(sheet=dict(params["sheet"]), metric=dict(params["metric"]),
                          K=params.get("K", 1.0), contact=None if contact is None else

@@ -10,8 +10,10 @@ A sweep file is a config of ``aseleaf relax`` ([sheet], [metric], [relax],
 
 Both at once give grid × zip. Each point is the base config with its dotted
 keys set, validated in full by :func:`aseleaf.config.parse_config` before
-any work starts; the first bad point ends in one :class:`InputError` naming
-the point and its keys. A point's id, :func:`point_hash`, is a stable hash of
+any work starts, with its metric checked on its sheet as ``aseleaf relax``
+checks it (:func:`aseleaf.config.sheet_problems`) and a ``relax.initial``
+trajectory read; the bad points end in one :class:`InputError` naming each
+point, its keys and what is wrong. A point's id, :func:`point_hash`, is a stable hash of
 its validated config (defaults filled in), so two files that spell the same
 run differently give it the same id.
 """
@@ -25,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import RunConfig, parse_config, read_toml
+from .config import RunConfig, parse_config, read_toml, sheet_problems
 from .errors import InputError
 
 __all__ = ["Point", "Sweep", "load_sweep", "parse_sweep", "expand", "point_hash", "column"]
@@ -94,9 +96,18 @@ def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "swe
         raise InputError(f"sweep.name = {name!r} should be a non-empty string")
     combos = expand(table.get("grid", {}), table.get("zip", {}))
     keys = tuple(combos[0]) if combos else ()
-    points = tuple(_point(i, len(combos), values, data, base)
-                   for i, values in enumerate(combos))
-    return Sweep(name=name, keys=keys, points=points)
+    points, bad, checked = [], [], {}
+    for i, values in enumerate(combos):
+        try:
+            points.append(_point(i, len(combos), values, data, base, checked))
+        except InputError as exc:
+            bad.append(str(exc))
+    if len(bad) == 1:
+        raise InputError(bad[0])
+    if bad:
+        raise InputError(f"{len(bad)} of {len(combos)} points are invalid:\n  - "
+                         + "\n  - ".join(bad))
+    return Sweep(name=name, keys=keys, points=tuple(points))
 
 
 def expand(grid: Any, zipped: Any) -> list[dict[str, Any]]:
@@ -133,8 +144,9 @@ def _check_key(what: str, key: str) -> None:
 
 
 def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, Any],
-           base: Path | None) -> Point:
-    """Point ``index``: the base config with ``values`` set, validated."""
+           base: Path | None, checked: dict[str, list[str]]) -> Point:
+    """Point ``index``: the base config with ``values`` set, validated, its metric checked on
+    its sheet (``checked``: the problems of each sheet and metric checked so far)."""
     data = {s: dict(t) if isinstance(t, dict) else t for s, t in base_config.items()}
     for dotted, value in values.items():
         section, key = dotted.split(".")
@@ -145,6 +157,11 @@ def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, An
     label = ", ".join(f"{k} = {v!r}" for k, v in values.items())
     try:
         config = parse_config(data, base=base)
+        sheet = json.dumps([config.sheet, config.metric], sort_keys=True, default=str)
+        if sheet not in checked:
+            checked[sheet] = sheet_problems(config)
+        if checked[sheet]:
+            raise InputError("; ".join(checked[sheet]))
     except InputError as exc:
         msg = str(exc).replace("invalid config, ", "").replace("\n  - ", "; ")
         msg = msg.removeprefix("invalid config: ")

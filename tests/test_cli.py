@@ -350,3 +350,41 @@ def test_a_signal_at_start_up_is_one_line_and_exit_130(tmp_path, sig, after):
         assert err.splitlines()[-1] in ("aseleaf: stopped", "aseleaf: stopped: SIGTERM")
     else:  # in the loop: stopped cleanly, its state written
         assert out.startswith("interrupted:")
+
+
+@pytest.mark.parametrize("initial, words", [
+    ("nope.traj", "no such trajectory file"), ("trunc.traj", "not a readable ASE trajectory"),
+    ("small.traj", "'small.traj' holds 64 atoms; this sheet has 128 (16 × 4 × 2)")])
+def test_a_bad_initial_trajectory_is_refused_before_the_run_folder_is_made(
+        tmp_path, capsys, initial, words):
+    import aseleaf
+
+    small = aseleaf.strip(8, 4, "1", period=8.0)
+    small.write(tmp_path / "small.traj")
+    (tmp_path / "trunc.traj").write_bytes((tmp_path / "small.traj").read_bytes()[:300])
+    cfg = _write(tmp_path, SMALL.replace('initial = "flat"', f'initial = "{initial}"'))
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"aseleaf: error: invalid config: relax.initial = '{initial}'")
+    assert words in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_run_stopped_while_its_start_is_made_leaves_no_folder(tmp_path, capsys, monkeypatch):
+    from aseleaf.cli import EXIT_INTERRUPTED
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    import importlib
+
+    # the module: the package's name aseleaf.relax is the function
+    monkeypatch.setattr(importlib.import_module("aseleaf.relax"), "initial_positions",
+                        interrupted)
+    cfg = _write(tmp_path, SMALL)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == EXIT_INTERRUPTED
+    assert capsys.readouterr().err.endswith("\naseleaf: stopped\n")  # after the start line
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "kept").mkdir()  # a folder the user made is left, empty as it was
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "kept")]) == EXIT_INTERRUPTED
+    assert list((tmp_path / "kept").iterdir()) == []

@@ -44,11 +44,12 @@ fmax = 1e-3
 steps = {steps}
 initial = "flat"
 """
-#: 2 × 3 = 6 points, the two with relax.initial = "missing.traj" fail when they run
+#: 2 × 3 = 6 points; the two with relax.noise = 100 (atoms 100 a from their places) are valid
+#: and diverge at step 0 (bonds stretched beyond 10×)
 SWEEP = BASE + """
 [sweep]
 grid = { "metric.R" = [20.0, 30.0] }
-zip = { "relax.seed" = [0, 1, 2], "relax.initial" = ["flat", "flat", "missing.traj"] }
+zip = { "relax.seed" = [0, 1, 2], "relax.noise" = [1e-3, 1e-3, 100.0] }
 """
 BIN = Path(sys.executable).parent
 
@@ -112,6 +113,42 @@ def test_a_bad_point_stops_before_any_work(tmp_path, capsys, grid, words):
     assert not db.exists()
 
 
+def test_every_bad_point_is_named_before_any_work(tmp_path, capsys):
+    """The checks of ``aseleaf relax`` for every point, all listed at once: √g_xx ≤ 0 on the
+    sheet (R = 1.5: √g_xx = 1 − y/R < 0 at y = 1.59), a missing, a truncated and a foreign
+    trajectory, a trajectory of another sheet; exit 2, no database, no folder."""
+    from ase.build import bulk
+    from ase.calculators.emt import EMT
+    from ase.io import write as ase_write
+
+    import aseleaf
+
+    other = aseleaf.strip(8, 4, "1", period=8.0)
+    ase_write(tmp_path / "other.traj", other)
+    (tmp_path / "trunc.traj").write_bytes((tmp_path / "other.traj").read_bytes()[:300])
+    cu = bulk("Cu")
+    cu.calc = EMT()
+    cu.get_potential_energy()
+    ase_write(tmp_path / "emt.traj", cu)
+    initials = '["flat", "nope.traj", "trunc.traj", "emt.traj", "other.traj"]'
+    path = write(tmp_path, BASE + f'\n[sweep]\ngrid = {{ "metric.R" = [20.0, 1.5] }}\n'
+                 f'zip = {{ "relax.initial" = {initials} }}\n')
+    before = set(tmp_path.iterdir())
+    db = tmp_path / "results.db"
+    assert main(["sweep", str(path), "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("aseleaf: error: 9 of 10 points are invalid:\n")
+    for words in (["point 2 of 10", "'nope.traj'", "no such trajectory file"],
+                  ["point 3 of 10", "'trunc.traj'", "not a readable ASE trajectory"],
+                  ["point 4 of 10", "'emt.traj'", "was not written by aseleaf"],
+                  ["point 5 of 10", "'other.traj' holds 64 atoms; this sheet has 128"],
+                  ["point 6 of 10 (metric.R = 1.5, relax.initial = 'flat')", "√g_xx = -0.05847",
+                   "must be finite and positive"]):
+        line = next(ln for ln in err.splitlines() if words[0] in ln)
+        assert all(w in line for w in words), line
+    assert set(tmp_path.iterdir()) == before
+
+
 def test_point_hash_is_the_full_config(tmp_path):
     a = load_sweep(write(tmp_path, SWEEP, "a.toml"))
     # the same runs, with a default spelled out and the keys in another order
@@ -123,7 +160,7 @@ def test_point_hash_is_the_full_config(tmp_path):
     assert [p.hash for p in a.points] == [p.hash for p in b.points]
     assert len({p.hash for p in a.points}) == 6
     assert a.points[0].hash == point_hash(a.points[0].config.todict())
-    assert a.name == "a" and a.keys == ("metric.R", "relax.seed", "relax.initial")
+    assert a.name == "a" and a.keys == ("metric.R", "relax.seed", "relax.noise")
 
 
 # --- running --------------------------------------------------------------------------------
@@ -198,7 +235,7 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, l
     assert main(["sweep", str(path), "--db", target, *cluster, "--quiet"]) == 3
     out, err = capsys.readouterr()
     assert "6 points, 0 already done, 4 done now, 2 failed" in out
-    assert err.count("aseleaf: failed: point") == 2 and "no such trajectory file" in err
+    assert err.count("aseleaf: failed: point") == 2 and "is stretched" in err
     rows = _rows(target)
     assert len(rows) == 6 and len({r.point for r in rows}) == 6
     assert {r.point for r in rows} == {p.hash for p in load_sweep(path).points}
@@ -213,7 +250,7 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, l
         assert r.data["config"]["relax"]["seed"] == r.relax_seed
     assert {(r.metric_R, r.relax_seed) for r in done} == {(20.0, 0), (20.0, 1), (30.0, 0),
                                                           (30.0, 1)}
-    assert all("missing.traj" in r.error and r.relax_initial == "missing.traj" for r in failed)
+    assert all("diverged" in r.error and r.relax_noise == 100.0 for r in failed)
     ids = {r.point: r.id for r in done}
 
     # again: the done points are skipped, the failed ones retried (and fail again), one row each

@@ -25,6 +25,7 @@ from .contact import resolve as _resolve_contact
 from .errors import InputError
 from .lattice import Lattice, SheetSpec, build_lattice
 from .metric import from_dict
+from .threads import limit_blas
 
 __all__ = ["LeafCalculator", "fmax"]
 
@@ -69,6 +70,8 @@ class LeafCalculator(Calculator):
 
     Notes
     -----
+    The first LeafCalculator of a process holds BLAS to one thread (``ASELEAF_BLAS_THREADS``,
+    :mod:`aseleaf.threads`): ASE's optimizers run 4–20× faster on these sheets for it.
     The bonds are rebuilt from ``sheet`` and ``metric``, so :meth:`todict`
     is all a trajectory needs to rebuild the calculator (:func:`aseleaf.load`).
     Only the xx component of the stress is physical for an x-periodic strip,
@@ -89,6 +92,7 @@ class LeafCalculator(Calculator):
         if not (isinstance(K, int | float) and K > 0):
             raise InputError(f"K must be a positive number, got {K!r}")
         contact = _resolve_contact(contact, float(dict(sheet).get("a", 1.0)))
+        limit_blas()  # ASE's optimizers at full speed on this sheet (aseleaf.threads)
         super().__init__(sheet=dict(sheet), metric=from_dict(metric).todict(), K=float(K),
                          contact=contact, **kwargs)
 

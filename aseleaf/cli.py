@@ -100,6 +100,8 @@ def _parser() -> _Parser:
     p.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar or optimizer log")
+    p.add_argument("--force", action="store_true",
+                   help="run even when the memory estimate exceeds the memory available")
     p.set_defaults(func=cmd_relax)
 
     p = sub.add_parser("shoot", help="Euler–Lagrange solution of Eq. VAR4 by shooting")
@@ -156,6 +158,9 @@ def cmd_relax(args) -> int:
     out = _relax_out(args)
     paths = {name: out / name for name in RELAX_FILES}
     cfg = _resumed_config(args, paths) if args.resume else _new_config(args, paths)
+    from .memory import check
+
+    check(cfg, force=args.force)  # before the sheet is allocated
     atoms = cfg.build()
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)

@@ -37,7 +37,7 @@ from .errors import InputError
 from .metric import Metric, from_dict
 
 __all__ = ["SheetSpec", "Lattice", "build_lattice", "material_positions", "material_bonds",
-           "row_rest_lengths", "ROW", "LAYER_SHIFT", "LAYER_GAP"]
+           "row_rest_lengths", "depends_on_x", "ROW", "LAYER_SHIFT", "LAYER_GAP"]
 
 ROW = math.sqrt(3.0) / 2.0        # row spacing / a
 LAYER_SHIFT = 1.0 / math.sqrt(3.0)  # y shift of the B layer / a
@@ -236,7 +236,7 @@ def _forward_grid(spec: SheetSpec) -> np.ndarray:
     return out
 
 
-def _depends_on_x(metric: Metric) -> bool:
+def depends_on_x(metric: Metric) -> bool:
     """Whether g may vary with x (False only when that is certain)."""
     import ast
 
@@ -286,7 +286,7 @@ def _rest_tables(spec: SheetSpec, metric: Metric, X_i3: np.ndarray):
     L, ny, nx = spec.layers, spec.ny, spec.nx
     grid = _forward_grid(spec)
     k, r, d = (a[:, None] for a in np.nonzero(grid[..., 0] >= 0))
-    if not _depends_on_x(metric):  # one rest length per (layer, row, direction)
+    if not depends_on_x(metric):  # one rest length per (layer, row, direction)
         starts = np.arange(L * ny) * nx  # column 0 of each row: the first atom of its y
         metric.check(X_i3[starts, 0], X_i3[starts, 1])
         mx, my, delta, _ = _bond_geometry(spec, X_i3, grid, k, r, d, np.ones(1, dtype=np.int64))

@@ -388,3 +388,49 @@ def test_a_run_stopped_while_its_start_is_made_leaves_no_folder(tmp_path, capsys
     (tmp_path / "kept").mkdir()  # a folder the user made is left, empty as it was
     assert main(["relax", str(cfg), "--out", str(tmp_path / "kept")]) == EXIT_INTERRUPTED
     assert list((tmp_path / "kept").iterdir()) == []
+
+
+HUGE = SMALL.replace("nx = 16", "nx = 20000").replace("ny = 4", "ny = 2000").replace(
+    "period = 15.0", "period = 20000.0")
+
+
+def test_a_sheet_too_large_for_memory_is_refused_before_it_is_allocated(tmp_path, capsys,
+                                                                         monkeypatch):
+    import aseleaf.memory
+
+    monkeypatch.setattr(aseleaf.memory, "available", lambda: 16 * 2**30)
+    cfg = _write(tmp_path, HUGE)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    for words in ("20000 × 2000 × 2 = 80,000,000 atoms needs about 45.0 GiB",
+                  "sheet 11.4 GiB, LeafLBFGS 33.5 GiB", "16.0 GiB is available",
+                  "pass --force to try anyway"):
+        assert words in err, err
+    assert not (tmp_path / "out").exists()
+    # --force goes ahead: the small sheet with too little memory said to be there
+    monkeypatch.setattr(aseleaf.memory, "available", lambda: 2**20)
+    cfg = _write(tmp_path, SMALL)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out"), "--force",
+                 "--quiet"]) == EXIT_NOT_CONVERGED
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("optimizer", ["FIRE", "LeafLBFGS"])
+def test_the_memory_estimate_is_near_the_measured_peak(tmp_path, optimizer):
+    """Peak resident memory of a fresh process relaxing 400,000 atoms for 12 steps, against
+    aseleaf.memory.estimate (measured: within 2-7 % at 1,000,000 atoms)."""
+    code = f"""
+import resource, aseleaf
+at = aseleaf.strip(500, 400, "1 - y/1e5", period=500.0)
+aseleaf.relax(at, fmax=1e-12, steps=12, optimizer={optimizer!r}, initial="flat",
+              progress=False, handle_signals=False, trajectory={str(tmp_path / 'm.traj')!r})
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+    from aseleaf.memory import estimate
+
+    peak = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True, timeout=300).stdout.split()[-1])
+    assert estimate(400_000, [optimizer], False)["total"] == pytest.approx(peak, rel=0.2)

@@ -357,10 +357,47 @@ def convergence(traj_path: str | Path, out_path: str | Path, interval: int | Non
     return save(fig, out_path, dpi=dpi)
 
 
+#: axis labels of sweep-plot keys: (label with units, whether the key counts something)
+KEY_LABELS: dict[str, tuple[str, bool]] = {
+    "energy": ("energy E / 𝒦a³", False), "fmax": ("largest force fmax / 𝒦a²", False),
+    "steps": ("optimizer steps", True), "wall_s": ("wall time / s", False),
+    "converged": ("converged (1 yes, 0 no)", True), "natoms": ("atoms", True),
+    "ripples": ("ripples around the rim", True), "dominant_mode": ("dominant rim mode m", True),
+    "onset_ripples": ("ripples at their onset", True),
+    "onset_step": ("optimizer step of the onset", True),
+    "amplitude": ("rim amplitude / a", False), "rim_radius": ("rim radius / a", False),
+    "height_ptp": ("rim height, peak to peak / a", False),
+    "bound": ("Gauss–Bonnet bound |R∞ ∂_y√g_xx| at the rim (Eq. G-B6)", False),
+    "bound_mid": ("Gauss–Bonnet bound |R∞ ∂_y√g_xx| mid-sheet (Eq. G-B6)", False),
+    "splay": ("rim splay", False), "period": ("period λ / a", False),
+    "sheet_nx": ("nx, atoms along x", True), "sheet_ny": ("ny, rows along y", True),
+    "sheet_layers": ("layers", True), "sheet_period": ("period λ / a", False),
+    "sheet_a": ("lattice spacing a", False), "sheet_K": ("modulus 𝒦", False),
+    "relax_seed": ("seed of the start", True), "relax_steps": ("step budget", True),
+    "relax_fmax": ("target fmax / 𝒦a²", False), "relax_noise": ("start noise / a", False),
+    "metric_R": ("metric R / a", False), "metric_k": ("metric k / a⁻¹", False),
+    "metric_sqrt_g0": ("metric √g0", False),
+}
+
+
+def axis_label(key: str) -> tuple[str, bool]:
+    """(label with units, counts something) of a sweep row's key: ``energy`` is "energy E /
+    𝒦a³"; a named stage's key (``shallow_ripples``) is its key's label "at stage shallow";
+    an unknown key is itself, not a count."""
+    if key in KEY_LABELS:
+        return KEY_LABELS[key]
+    stage, _, rest = key.partition("_")
+    if rest in KEY_LABELS and stage not in ("sheet", "metric", "relax", "start"):
+        label, count = KEY_LABELS[rest]
+        return f"{label}, at stage {stage}", count
+    return key, False
+
+
 def sweep(table: list[dict[str, Any]], out_path: str | Path, x: str, y: str,
           by: str | None = None, dpi: int = 150) -> Path:
     """``y`` against ``x`` from :func:`aseleaf.sweep_db.aggregate`: the mean over the rows of
     each point, bars from their smallest to their largest value, a line per value of ``by``.
+    Axes are named by :func:`axis_label`, with integer ticks for a count or an x of integers.
     """
     out_path = check_suffix(out_path)
     fig = new_figure(figsize=(6.0, 4.2))
@@ -373,7 +410,16 @@ def sweep(table: list[dict[str, Any]], out_path: str | Path, x: str, y: str,
         ax.errorbar(xs, mean, yerr=err, fmt="o-", ms=4, lw=1, capsize=3, color=f"C{i % 10}",
                     label=None if by is None else f"{by} = {b}")
     n = sum(r["n"] for r in table)
-    ax.set(xlabel=x, ylabel=y, title=f"{y} against {x}: mean over {n} rows, bars min–max")
+    (xlabel, x_count), (ylabel, y_count) = axis_label(x), axis_label(y)
+    x_count = x_count or all(isinstance(r["x"], int) and not isinstance(r["x"], bool)
+                             for r in table)
+    from matplotlib.ticker import MaxNLocator
+
+    for axis, count in ((ax.xaxis, x_count), (ax.yaxis, y_count)):
+        if count:
+            axis.set_major_locator(MaxNLocator(integer=True))
+    ax.set(xlabel=xlabel, ylabel=ylabel,
+           title=f"{y} against {x}: mean over {n} rows, bars min–max")
     if by is not None:
         ax.legend(fontsize=8)
     ax.grid(alpha=0.3)

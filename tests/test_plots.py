@@ -292,3 +292,24 @@ def test_quick_note_says_when_a_relaxation_stopped_early():
     # a quick run that met only its own looser fmax is not the figure's converged result
     assert plots.quick_note(True, 9e-3, True, target=1e-4) == "quick: fmax 9.0e-03, not converged"
     assert plots.quick_note(False, 9e-5, True, target=1e-4) == ""
+
+
+def test_sweep_plot_axes_have_names_units_and_integer_ticks_for_counts(tmp_path, monkeypatch,
+                                                                       is_picture):
+    figures = []
+    save = plots.save
+    monkeypatch.setattr(plots, "save", lambda fig, path, dpi=150: figures.append(fig)
+                        or save(fig, path, dpi))
+    table = [{"by": None, "x": nx, "mean": m, "min": m - 0.5, "max": m + 0.5, "std": 0.3, "n": 3}
+             for nx, m in ((96, 3.3), (112, 4.0), (128, 5.7))]
+    assert is_picture(plots.sweep(table, tmp_path / "r.png", x="sheet_nx", y="shallow_ripples"))
+    ax = figures[0].axes[0]
+    assert ax.get_xlabel() == "nx, atoms along x"
+    assert ax.get_ylabel() == "ripples around the rim, at stage shallow"
+    for ticks in (ax.get_xticks(), ax.get_yticks()):
+        assert len(ticks) > 1 and np.allclose(ticks, np.round(ticks))
+    assert plots.axis_label("energy") == ("energy E / 𝒦a³", False)
+    assert plots.axis_label("metric_R") == ("metric R / a", False)
+    assert plots.axis_label("bound")[0].startswith("Gauss–Bonnet bound")
+    assert plots.axis_label("deep_fmax") == ("largest force fmax / 𝒦a², at stage deep", False)
+    assert plots.axis_label("made_up") == ("made_up", False)

@@ -30,9 +30,9 @@ def make(out: Path, quick: bool = False) -> dict:
     for (label, c), style in zip(curves.items(), ("-", "--", ":"), strict=True):
         ax_y.plot(c[:, 0], c[:, 1] - c[:, 1].mean(), style, label=label)
         ax_z.plot(c[:, 0], c[:, 2] - c[:, 2].mean(), style)
-    ax_y.set_ylabel("$l^y$")
-    ax_z.set_ylabel("$l^z$")
-    ax_z.set_xlabel("$l^x$")
+    ax_y.set_ylabel("$l^y$ / a (mean removed)")
+    ax_z.set_ylabel("$l^z$ / a (mean removed)")
+    ax_z.set_xlabel("$l^x$ / a, l the strip's centre line (mean over y of its cross-section)")
     ax_y.legend(fontsize=8)
     e = res
     note = plots.quick_note(quick, e["direct"]["fmax"], e["direct"]["converged"], target=1e-4)

@@ -42,9 +42,13 @@ class RelaxResult:
     """What a relaxation reached. ``energy`` in 𝒦a³; ``fmax`` the largest atomic force.
 
     ``history`` holds rows (step, energy, fmax) every
-    :data:`aseleaf.run.HISTORY_EVERY` steps and at the last, and
-    ``wall_s_total`` the wall time, over the whole run, resumed parts included
-    (``wall_s`` is this call's).
+    :data:`aseleaf.run.HISTORY_EVERY` steps and at the last. ``wall_s`` is
+    this call's wall time, from the optimizer's set-up to the end of its loop
+    (the start shape or checkpoint read before it is not counted);
+    ``wall_s_total`` is ``wall_s`` plus the ``wall_s`` of every earlier part
+    of the run that this one resumed, so it equals ``wall_s`` on a fresh run
+    and is never smaller. With ``escape``, both include the stability checks
+    and the runs after each escape.
     """
 
     energy: float
@@ -247,15 +251,16 @@ def relax(
             atoms, target, opt, steps=steps, trajectory=trajectory, traj_interval=traj_interval,
             checkpoint=checkpoint, checkpoint_interval=checkpoint_interval,
             checkpoint_seconds=checkpoint_seconds, meta=run_meta, progress=progress,
-            handle_signals=handle_signals, maxstep=maxstep, saved=saved) as run:
+            handle_signals=handle_signals, maxstep=maxstep, saved=saved, started=t0) as run:
         run.loop(fmax)
+    wall_s = time.perf_counter() - t0
     result = RelaxResult(
         energy=float(atoms.get_potential_energy()), fmax=_fmax(atoms.get_forces()),
-        steps=int(opt.nsteps), converged=run.converged, wall_s=time.perf_counter() - t0,
+        steps=int(opt.nsteps), converged=run.converged, wall_s=wall_s,
         period=float(atoms.cell[0, 0]) if atoms.pbc[0] else None, n_atoms=len(atoms),
         n_bonds=atoms.calc.lattice.n_bonds, optimizer=optimizer, initial=label,
         interrupted=run.stop.requested, atoms=atoms, history=run.history,
-        wall_s_total=run.wall_s_total)
+        wall_s_total=run.wall_before + wall_s)
     return _escape(result, fmax, steps, optimizer, progress, handle_signals) if escape else result
 
 

@@ -166,14 +166,16 @@ class Run:
     """The loop of one relaxation, its files and its safety nets (see the module docstring).
 
     ``saved`` is a loaded checkpoint to continue from (or None): its step,
-    history and the trajectory up to its step are kept.
+    history and the trajectory up to its step are kept. ``started``: the
+    ``time.perf_counter()`` this part's wall time counts from (default: now).
     """
 
     def __init__(self, atoms: Atoms, target, opt, *, steps: int, trajectory=None,
                  traj_interval: int = 100, checkpoint=None, checkpoint_interval: int = 500,
                  checkpoint_seconds: float | None = 300.0, meta: dict[str, Any] | None = None,
                  progress: bool | None = None, handle_signals: bool = True,
-                 maxstep: float | None = None, saved: dict[str, Any] | None = None):
+                 maxstep: float | None = None, saved: dict[str, Any] | None = None,
+                 started: float | None = None):
         self.atoms, self.target, self.opt, self.steps = atoms, target, opt, steps
         self.start_step = int(saved["step"]) if saved else 0
         self.history = [list(r) for r in saved["history"]] if saved else []
@@ -185,7 +187,7 @@ class Run:
         self.progress_flag, self.traj, self.converged = progress, None, False
         self.resumed = saved is not None
         self.wall_before = float(saved.get("wall_s", 0.0)) if saved else 0.0
-        self.t0 = time.perf_counter()
+        self.t0 = time.perf_counter() if started is None else started  # wall_s counts from it
         if saved is not None:
             _checkpoint.restore_optimizer_state(opt, saved["optimizer"])
         opt.nsteps = self.start_step

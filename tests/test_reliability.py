@@ -52,6 +52,19 @@ def test_resumed_run_follows_the_uninterrupted_one(tmp_path, optimizer, free_per
     assert np.all(np.diff(steps) == 10)  # no gap, no duplicate
 
 
+def test_wall_s_total_is_wall_s_plus_the_parts_resumed(tmp_path):
+    """A fresh run: equal. A resumed one: this part's wall_s plus the first part's."""
+    ck = tmp_path / "ck.npz"
+    kw = dict(fmax=1e-9, checkpoint=ck, progress=False, handle_signals=False)
+    first = aseleaf.relax(_strip(), steps=30, **kw)
+    assert first.wall_s_total == first.wall_s > 0
+    second = aseleaf.relax(_strip(), steps=60, resume=True, **kw)
+    # the checkpoint keeps the total as its last write saw it, a few ms before the first ended
+    resumed = second.wall_s_total - second.wall_s
+    assert first.wall_s_total - 0.05 < resumed <= first.wall_s_total
+    assert second.wall_s_total > second.wall_s > 0
+
+
 def test_resume_refuses_a_changed_run(tmp_path):
     ck = tmp_path / "ck.npz"
     aseleaf.relax(_strip(), steps=20, checkpoint=ck, progress=False, handle_signals=False)

@@ -5,12 +5,14 @@ frame every ``traj_interval`` steps and the last, saves checkpoints (every
 ``checkpoint_interval`` steps or ``checkpoint_seconds``, and at the end),
 records (step, energy, fmax) every :data:`HISTORY_EVERY` steps, watches for a
 blow-up (:class:`Guard`), turns SIGINT/SIGTERM into a clean stop at the next
-step (:class:`StopRequest`) and shows progress: a tqdm bar on a terminal, a
-line on stderr every :data:`PROGRESS_SECONDS` otherwise.
+step (:class:`StopRequest`) and shows how far fmax has come to its target on a
+log scale: a tqdm bar on a terminal, a line on stderr every
+:data:`PROGRESS_SECONDS` otherwise.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -133,29 +135,57 @@ def open_trajectory(path: str | Path, atoms: Atoms, keep_through: int | None):
 
 
 class _Progress:
-    """A tqdm bar on a terminal; otherwise a line on stderr every PROGRESS_SECONDS."""
+    """How far fmax has come to its target on a log scale: a tqdm bar on a terminal (0 % at
+    the first step's fmax, 100 % at the target; it holds the best fmax so far), otherwise a
+    line on stderr every PROGRESS_SECONDS."""
+
+    #: the bar's resolution: counts from the first fmax to the target
+    TICKS = 1000
 
     def __init__(self, total: int, start: int, enabled: bool | None):
-        self.total, self.start, self.bar = total, start, None
+        self.total, self.start, self.bar, self.target = total, start, None, None
         self.enabled = enabled is not False
         self.t0 = self.last = time.perf_counter()
-        if enabled is True or (enabled is None and sys.stderr.isatty()):
-            from tqdm.auto import tqdm
+        self.first = self.best = None
+        self.terminal = enabled is True or (enabled is None and sys.stderr.isatty())
 
-            self.bar = tqdm(total=total - start, unit="step", desc="relax", leave=False)
+    def fraction(self, fmax: float) -> float:
+        """0 at the first fmax, 1 at the target: log(first/fmax) / log(first/target)."""
+        if self.target is None or self.first is None or self.first <= self.target:
+            return 1.0 if self.target is not None and fmax < self.target else 0.0
+        f = math.log(self.first / max(fmax, 1e-300)) / math.log(self.first / self.target)
+        return min(max(f, 0.0), 1.0)
 
     def tick(self, step: int, energy: float, fmax: float | None) -> None:
-        if self.bar is not None:
-            self.bar.update(1)
-            if fmax is not None:
-                self.bar.set_postfix(E=f"{energy:.6g}", fmax=f"{fmax:.2e}")
+        if fmax is None or not self.enabled:
             return
+        if self.first is None:
+            self.first = self.best = fmax
+        self.best = min(self.best, fmax)
         now = time.perf_counter()
-        if self.enabled and now - self.last >= PROGRESS_SECONDS and fmax is not None:
-            rate = (step - self.start) / max(now - self.t0, 1e-9)
-            print(f"relax: step {step}/{self.total}  E {energy:.8g}  fmax {fmax:.3e}  "
-                  f"{rate:.1f} steps/s", file=sys.stderr, flush=True)
+        rate = (step - self.start) / max(now - self.t0, 1e-9)
+        if self.terminal:
+            self._bar_tick(step, energy, fmax, rate)
+        elif now - self.last >= PROGRESS_SECONDS:
+            print(f"relax: step {step}/{self.total}  E {energy:.8g}  fmax {fmax:.3e} (target "
+                  f"{self.target:g}, {100 * self.fraction(self.best):.0f} % of the way on a "
+                  f"log scale)  {rate:.1f} steps/s", file=sys.stderr, flush=True)
             self.last = now
+
+    def _bar_tick(self, step: int, energy: float, fmax: float, rate: float) -> None:
+        if self.bar is None:
+            from tqdm.auto import tqdm
+
+            head = f"relax fmax {self.first:.1e} → {self.target:g} (log scale)"
+            self.bar = tqdm(total=self.TICKS, leave=False, miniters=1,
+                            bar_format=head + " {percentage:3.0f}%|{bar}| {desc}")
+        n = round(self.TICKS * self.fraction(self.best))
+        self.bar.set_description_str(f"fmax {fmax:.2e}  E {energy:.6g}  step {step}/"
+                                     f"{self.total}  {rate:.0f} steps/s", refresh=False)
+        if n > self.bar.n:
+            self.bar.update(n - self.bar.n)  # redraws at most every mininterval
+        elif time.perf_counter() - self.bar.last_print_t > self.bar.mininterval * 5:
+            self.bar.refresh()  # fmax not lower: the step count and fmax still move
 
     def close(self) -> None:
         if self.bar is not None:
@@ -230,6 +260,7 @@ class Run:
     def loop(self, fmax: float) -> bool:
         """Run the optimizer to ``fmax`` or the step budget; whether it converged."""
         last_save = time.perf_counter()
+        self.progress.target = fmax
         for converged in self.opt.irun(fmax=fmax, steps=max(0, self.steps - self.start_step)):
             n = self.opt.nsteps
             self.guard.check(n)

@@ -129,5 +129,26 @@ def test_progress_lines_when_stderr_is_not_a_terminal(capsys, monkeypatch):
     aseleaf.relax(at, steps=30, initial="flat")
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("relax: step")]
     assert len(lines) >= 2 and all("fmax" in ln and "steps/s" in ln for ln in lines)
+    assert all("(target 0.0001, " in ln and "% of the way on a log scale" in ln for ln in lines)
     aseleaf.relax(at, steps=30, initial="flat", progress=False)
     assert "relax: step" not in capsys.readouterr().err
+
+
+def test_the_progress_bar_shows_fmax_approaching_its_target_on_a_log_scale(capsys):
+    from aseleaf.run import _Progress
+
+    p = _Progress(1000, 0, True)
+    p.target = 1e-4
+    p.tick(0, 5.0, 1e-1)  # the first fmax: 0 %
+    assert p.bar.n == 0
+    p.tick(1, 4.0, 1e-2)  # one decade of three: a third
+    assert p.bar.n == 333
+    p.tick(2, 3.9, 1e-1)  # fmax up again: the bar holds the best so far
+    assert p.bar.n == 333
+    p.tick(3, 3.0, 1e-3)
+    assert p.bar.n == 667
+    p.tick(4, 2.0, 0.9e-4)
+    assert p.bar.n == 1000
+    assert p.bar.desc.startswith("fmax 9.00e-05  E 2  step 4/1000")
+    p.close()
+    assert "relax fmax 1.0e-01 → 0.0001 (log scale)" in capsys.readouterr().err

@@ -22,7 +22,7 @@ __version__ = "0.1.0"
 
 #: public name -> the module that defines it
 _NAMES = {"LeafCalculator": "calculator", "InputError": "errors", "RelaxDiverged": "errors",
-          "load": "io", "SheetSpec": "lattice", "RelaxResult": "relax", "relax": "relax",
+          "load": "loading", "SheetSpec": "lattice", "RelaxResult": "relax", "relax": "relax",
           "cylinder": "sheet", "strip": "sheet"}
 
 __all__ = [

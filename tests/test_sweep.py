@@ -599,3 +599,32 @@ def test_flower_compare_finds_each_row_of_the_csv_and_reports_what_differs(tmp_p
     out = capsys.readouterr().out
     assert "('R', 0.5, 48, 12, 2, 1): deep 3 -> 2" in out
     assert "series R: 2 of 2 points in the database, 1 agree" in out
+
+
+def test_load_rebuilds_a_rows_sheet_and_calculator(tmp_path):
+    """aseleaf.load("results.db@id=N"): the row's sheet with a live LeafCalculator, at the row's
+    positions: the same energy as the row's, and it relaxes on."""
+    import aseleaf
+    from aseleaf import sweep_db
+    from aseleaf.calculator import LeafCalculator
+    from aseleaf.sweep_run import run_point
+
+    sweep = load_sweep(write(tmp_path, BASE + '\n[sweep]\ngrid = { "metric.R" = [20.0, 30.0] }\n'))
+    target = str(tmp_path / "results.db")
+    db = sweep_db.connect(target)
+    ids = [sweep_db.write_result(db, sweep, p, run_point(p.config)) for p in sweep.points]
+    at = aseleaf.load(f"{target}@id={ids[1]}")
+    row = db.get(id=ids[1])
+    assert isinstance(at.calc, LeafCalculator) and len(at) == row.natoms == 128
+    assert at.calc.parameters["metric"]["R"] == 30.0
+    assert at.get_potential_energy() == pytest.approx(row.energy, rel=1e-12)
+    assert at.info["db_id"] == ids[1] and at.info["metric_R"] == 30.0
+    assert aseleaf.relax(at, fmax=1e-3, steps=10, progress=False).energy < row.energy
+    assert aseleaf.load(f"{target}@point={row.point}").info["db_id"] == ids[1]
+    for query, words in (("id=99", "no row matches"), ("sweep=sweep", "several rows match"),
+                         ("bogus==", "bad query")):
+        with pytest.raises(InputError, match=words):
+            aseleaf.load(f"{target}@{query}")
+    with pytest.raises(InputError, match="no such database"):
+        aseleaf.load(str(tmp_path / "nope.db@id=1"))
+    assert not (tmp_path / "nope.db").exists()

@@ -359,7 +359,8 @@ def convergence(traj_path: str | Path, out_path: str | Path, interval: int | Non
 
 #: axis labels of sweep-plot keys: (label with units, whether the key counts something)
 KEY_LABELS: dict[str, tuple[str, bool]] = {
-    "energy": ("energy E / 𝒦a³", False), "fmax": ("largest force fmax / 𝒦a²", False),
+    "energy": (r"energy E / $\mathcal{K}a^3$", False),
+    "fmax": (r"largest force fmax / $\mathcal{K}a^2$", False),
     "steps": ("optimizer steps", True), "wall_s": ("wall time / s", False),
     "converged": ("converged (1 yes, 0 no)", True), "natoms": ("atoms", True),
     "ripples": ("ripples around the rim", True), "dominant_mode": ("dominant rim mode m", True),
@@ -372,9 +373,10 @@ KEY_LABELS: dict[str, tuple[str, bool]] = {
     "splay": ("rim splay", False), "period": ("period λ / a", False),
     "sheet_nx": ("nx, atoms along x", True), "sheet_ny": ("ny, rows along y", True),
     "sheet_layers": ("layers", True), "sheet_period": ("period λ / a", False),
-    "sheet_a": ("lattice spacing a", False), "sheet_K": ("modulus 𝒦", False),
+    "sheet_a": ("lattice spacing a", False), "sheet_K": (r"modulus $\mathcal{K}$", False),
     "relax_seed": ("seed of the start", True), "relax_steps": ("step budget", True),
-    "relax_fmax": ("target fmax / 𝒦a²", False), "relax_noise": ("start noise / a", False),
+    "relax_fmax": (r"target fmax / $\mathcal{K}a^2$", False),
+    "relax_noise": ("start noise / a", False),
     "metric_R": ("metric R / a", False), "metric_k": ("metric k / a⁻¹", False),
     "metric_sqrt_g0": ("metric √g0", False),
 }
@@ -382,8 +384,8 @@ KEY_LABELS: dict[str, tuple[str, bool]] = {
 
 def axis_label(key: str) -> tuple[str, bool]:
     """(label with units, counts something) of a sweep row's key: ``energy`` is "energy E /
-    𝒦a³"; a named stage's key (``shallow_ripples``) is its key's label "at stage shallow";
-    an unknown key is itself, not a count."""
+    𝒦a³" (in mathtext); a named stage's key (``shallow_ripples``) is its key's label "at
+    stage shallow"; an unknown key is itself, not a count."""
     if key in KEY_LABELS:
         return KEY_LABELS[key]
     stage, _, rest = key.partition("_")

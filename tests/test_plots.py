@@ -308,8 +308,9 @@ def test_sweep_plot_axes_have_names_units_and_integer_ticks_for_counts(tmp_path,
     assert ax.get_ylabel() == "ripples around the rim, at stage shallow"
     for ticks in (ax.get_xticks(), ax.get_yticks()):
         assert len(ticks) > 1 and np.allclose(ticks, np.round(ticks))
-    assert plots.axis_label("energy") == ("energy E / 𝒦a³", False)
+    assert plots.axis_label("energy") == (r"energy E / $\mathcal{K}a^3$", False)
     assert plots.axis_label("metric_R") == ("metric R / a", False)
     assert plots.axis_label("bound")[0].startswith("Gauss–Bonnet bound")
-    assert plots.axis_label("deep_fmax") == ("largest force fmax / 𝒦a², at stage deep", False)
+    assert plots.axis_label("deep_fmax") == (r"largest force fmax / $\mathcal{K}a^2$, at stage "
+                                             "deep", False)
     assert plots.axis_label("made_up") == ("made_up", False)

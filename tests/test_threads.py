@@ -22,7 +22,9 @@ print(json.dumps([before, after]))
 """
 
 
-@pytest.mark.parametrize("value, expected", [(None, 1), ("3", 3), ("0", 2)])
+@pytest.mark.parametrize("value, expected", [(None, 1),
+                                             pytest.param("3", 3, marks=pytest.mark.slow),
+                                             pytest.param("0", 2, marks=pytest.mark.slow)])
 def test_a_sheet_holds_blas_to_its_threads(value, expected):
     env = {k: v for k, v in __import__("os").environ.items() if k != ENV}
     if value is not None:

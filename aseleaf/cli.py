@@ -417,6 +417,8 @@ def _add_sweep(sub) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
     p.add_argument("--quiet", action="store_true", help="no progress bar or lines")
+    p.add_argument("--force", action="store_true",
+                   help="run even a point whose memory estimate exceeds the memory available")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("sweep-plot", help="one key of a sweep's rows against another")
@@ -439,7 +441,7 @@ def cmd_sweep(args) -> int:
     if args.workers is not None and args.scheduler:
         raise InputError("--workers starts a local cluster; with --scheduler the cluster's "
                          "own workers run the points: give one of them")
-    sweep = load_sweep(args.config)
+    sweep = load_sweep(args.config, force=args.force)
     print(f"aseleaf sweep {sweep.name}: {len(sweep.points)} points over "
           f"{', '.join(sweep.keys)} -> {args.db}", file=sys.stderr, flush=True)
     report = run_sweep(sweep, args.db, workers=args.workers, scheduler=args.scheduler,

@@ -82,10 +82,13 @@ def check(config, force: bool = False) -> dict[str, int]:
     est = estimate(n, names, depends_on_x(from_dict(config.metric)))
     free = available()
     if not force and free is not None and est["total"] > free:
+        most = max(OPTIMIZER_BYTES.get(name, OPTIMIZER_BYTES["LBFGS"]) for name in names)
+        leaner = [k for k in ("FIRE", "LeafLBFGS") if OPTIMIZER_BYTES[k] < most]
         raise InputError(
             f"the sheet {s['nx']} × {s['ny']} × {s['layers']} = {n:,} atoms needs about "
             f"{_gib(est['total'])} (sheet {_gib(est['sheet'])}, {' / '.join(names)} "
             f"{_gib(est['optimizer'])}, libraries {_gib(FIXED_BYTES)}); "
-            f"{_gib(free)} is available: choose a smaller sheet or a leaner optimizer "
-            "(FIRE, LeafLBFGS), or pass --force to try anyway")
+            f"{_gib(free)} is available: choose a smaller sheet"
+            + (f" or a leaner optimizer ({', '.join(leaner)})" if leaner else "")
+            + ", or pass --force to try anyway")
     return est

@@ -73,14 +73,17 @@ def column(dotted: str) -> str:
     return dotted.replace(".", "_")
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, force: bool = False) -> Sweep:
     """Read a sweep file and validate every point (see the module docstring)."""
     path = Path(path)
-    return parse_sweep(read_toml(path, "sweep"), base=path.parent, name=path.stem)
+    return parse_sweep(read_toml(path, "sweep"), base=path.parent, name=path.stem, force=force)
 
 
-def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "sweep") -> Sweep:
-    """A :class:`Sweep` from a parsed sweep file; :class:`InputError` on the first bad point."""
+def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "sweep",
+                force: bool = False) -> Sweep:
+    """A :class:`Sweep` from a parsed sweep file; one :class:`InputError` naming every bad
+    point. A point whose memory estimate exceeds the memory available here is bad unless
+    ``force`` (:func:`aseleaf.memory.check`, done before its sheet is checked)."""
     data = dict(data)
     table = data.pop("sweep", None)
     if not isinstance(table, dict):
@@ -99,7 +102,7 @@ def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "swe
     points, bad, checked = [], [], {}
     for i, values in enumerate(combos):
         try:
-            points.append(_point(i, len(combos), values, data, base, checked))
+            points.append(_point(i, len(combos), values, data, base, checked, force))
         except InputError as exc:
             bad.append(str(exc))
     if len(bad) == 1:
@@ -144,9 +147,12 @@ def _check_key(what: str, key: str) -> None:
 
 
 def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, Any],
-           base: Path | None, checked: dict[str, list[str]]) -> Point:
-    """Point ``index``: the base config with ``values`` set, validated, its metric checked on
-    its sheet (``checked``: the problems of each sheet and metric checked so far)."""
+           base: Path | None, checked: dict[str, list[str]], force: bool = False) -> Point:
+    """Point ``index``: the base config with ``values`` set, validated, its memory estimated
+    and its metric checked on its sheet (``checked``: the problems of each sheet and metric
+    checked so far)."""
+    from .memory import check as check_memory
+
     data = {s: dict(t) if isinstance(t, dict) else t for s, t in base_config.items()}
     for dotted, value in values.items():
         section, key = dotted.split(".")
@@ -157,6 +163,7 @@ def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, An
     label = ", ".join(f"{k} = {v!r}" for k, v in values.items())
     try:
         config = parse_config(data, base=base)
+        check_memory(config, force=force)  # before sheet_problems allocates the sheet's rows
         sheet = json.dumps([config.sheet, config.metric], sort_keys=True, default=str)
         if sheet not in checked:
             checked[sheet] = sheet_problems(config)

@@ -149,6 +149,28 @@ def test_every_bad_point_is_named_before_any_work(tmp_path, capsys):
     assert set(tmp_path.iterdir()) == before
 
 
+def test_a_point_too_large_for_memory_is_refused_before_its_sheet_is_built(tmp_path, capsys,
+                                                                           monkeypatch):
+    """The memory estimate comes before the metric check, which would allocate the sheet's
+    rows; --force skips it (and the sweep then runs)."""
+    import aseleaf.lattice
+    import aseleaf.memory
+
+    built = []
+    monkeypatch.setattr(aseleaf.memory, "available", lambda: 16 * 2**30)
+    monkeypatch.setattr(aseleaf.lattice, "build_lattice",
+                        lambda spec, metric: built.append(spec.nx) or [])
+    path = write(tmp_path, BASE + '\n[sweep]\nzip = { "sheet.nx" = [16, 20000], "sheet.ny" = '
+                 '[4, 2000], "sheet.period" = [12.0, 20000.0] }\n')
+    db = tmp_path / "results.db"
+    assert main(["sweep", str(path), "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("aseleaf: error: point 2 of 2 (sheet.nx = 20000, sheet.ny = 2000")
+    assert "80,000,000 atoms needs about 45.0 GiB" in err and "16.0 GiB is available" in err
+    assert built == [16] and not db.exists()
+    assert [p.config.sheet["nx"] for p in load_sweep(path, force=True).points] == [16, 20000]
+
+
 def test_point_hash_is_the_full_config(tmp_path):
     a = load_sweep(write(tmp_path, SWEEP, "a.toml"))
     # the same runs, with a default spelled out and the keys in another order

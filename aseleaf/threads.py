@@ -3,9 +3,9 @@
 ASE's optimizers (LBFGS, FIRE, BFGS, ...) make many small NumPy calls per
 step: dot products and axpys of 3N-vectors. OpenBLAS runs those on every
 core, and on a small machine the thread hand-offs cost far more than the
-arithmetic: README's snippet on the 4,800-atom strip took 89.8 ms a step of
-ASE's LBFGS with OpenBLAS on both of 2 cores and 8.2 ms on one, FIRE 11.9
-against 2.6 ms (``benchmarks/test_bench_ase_threads.py``, load 4–5). So the first
+arithmetic: README's snippet on the 4,800-atom strip took 199 ms a step of
+ASE's LBFGS with OpenBLAS on both of 2 cores and 7.0 ms on one, FIRE 20.8
+against 1.65 ms (``benchmarks/test_bench_ase_threads.py``, load 2.7). So the first
 :class:`~aseleaf.calculator.LeafCalculator` of a process holds BLAS to
 ``ASELEAF_BLAS_THREADS`` threads (default 1) for the rest of the process,
 and an ASE optimizer on an aseleaf sheet runs at full speed as it is.

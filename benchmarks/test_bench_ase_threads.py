@@ -12,7 +12,8 @@ for LBFGS and FIRE, each three ways in this one process:
   :mod:`aseleaf.threads` holds BLAS to one thread once a sheet exists);
 * ``limits(1)``: the same inside ``threadpool_limits(1, user_api="blas")``;
 * ``all cores``: the same inside ``threadpool_limits(os.cpu_count())``, which
-  is what the snippet ran with before :mod:`aseleaf.threads`.
+  is what the snippet ran with before :mod:`aseleaf.threads`, for its first
+  :data:`ALL_CORES_STEPS` steps.
 
 The first two alternate :data:`ROUNDS` times and the faster run of each is
 kept (the machine is shared, and the first run of a process is slower);
@@ -39,10 +40,14 @@ FMAX = 1e-3
 TARGET = 1.3
 #: runs of ``as README`` and of ``limits(1)``, alternated; the faster of each is kept
 ROUNDS = 3
+#: the ``all cores`` reference stops here (its LBFGS took 86 s to fmax 1e-3 under load; ASE's
+#: LBFGS grows dearer per step as its history fills, so the cut makes it look cheaper)
+ALL_CORES_STEPS = 60
 
 
-def snippet(optimizer: str, folder: Path) -> dict:
-    """README's snippet with ``optimizer``: its ms per step, steps and energy."""
+def snippet(optimizer: str, folder: Path, steps: int | None = None) -> dict:
+    """README's snippet with ``optimizer`` (``steps``: at most that many): its ms per step,
+    steps and energy."""
     from ase import optimize
 
     atoms = aseleaf.strip(200, 12, "1 - y/63.66", period=150.0, start="analytic")
@@ -50,7 +55,7 @@ def snippet(optimizer: str, folder: Path) -> dict:
     opt = getattr(optimize, optimizer)(atoms, trajectory=str(folder / f"{optimizer}.traj"),
                                        logfile=None)
     t = time.perf_counter()
-    opt.run(fmax=FMAX)
+    opt.run(fmax=FMAX, **({} if steps is None else {"steps": steps}))
     wall = time.perf_counter() - t
     return {"ms_per_step": 1e3 * wall / max(opt.nsteps, 1), "steps": opt.nsteps,
             "energy": float(atoms.get_potential_energy()), "wall_s": wall}
@@ -74,7 +79,8 @@ def compare(optimizers=("LBFGS", "FIRE"), rounds: int = ROUNDS) -> dict:
                     if way == "all cores" and k:
                         continue
                     with limits():
-                        r = snippet(name, Path(tmp))
+                        r = snippet(name, Path(tmp), ALL_CORES_STEPS if way == "all cores"
+                                    else None)
                     best = out[name].get(way)
                     if best is None or r["ms_per_step"] < best["ms_per_step"]:
                         out[name][way] = r

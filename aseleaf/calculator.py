@@ -71,7 +71,8 @@ class LeafCalculator(Calculator):
     Notes
     -----
     The first LeafCalculator of a process holds BLAS to one thread (``ASELEAF_BLAS_THREADS``,
-    :mod:`aseleaf.threads`): ASE's optimizers run 4–20× faster on these sheets for it.
+    :mod:`aseleaf.threads`): ASE's FIRE and LBFGS ran 4.6–50× faster for it on the 4,800-atom
+    strip, depending on the load (``benchmarks/test_bench_ase_threads.py``).
     The bonds are rebuilt from ``sheet`` and ``metric``, so :meth:`todict`
     is all a trajectory needs to rebuild the calculator (:func:`aseleaf.load`).
     Only the xx component of the stress is physical for an x-periodic strip,

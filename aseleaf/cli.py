@@ -23,6 +23,7 @@ or SIGTERM after writing its state.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -43,6 +44,47 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command ``argv``; its exit code. Ctrl-C or SIGTERM at any moment (imports, kernel
+    compilation, the start shape, the run) is one line on stderr and exit 130."""
+    with _sigterm_interrupts():
+        try:
+            args = _parser().parse_args(argv)
+            return int(args.func(args) or 0)
+        except InputError as exc:
+            msg = " ".join(str(exc).split()) if "\n" not in str(exc) else str(exc)
+            print(f"aseleaf: error: {msg}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except OSError as exc:
+            print(f"aseleaf: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside a relaxation's loop
+            print(f"aseleaf: stopped{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
+            return EXIT_INTERRUPTED
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts():
+    """SIGTERM raises KeyboardInterrupt("SIGTERM") as Ctrl-C does (in the main thread only);
+    a relaxation's loop installs its own handlers for both, which stop it cleanly."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handle(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+
+    old = signal.signal(signal.SIGTERM, handle)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _parser() -> _Parser:
     parser = _Parser(prog="aseleaf", description="Shapes of thin sheets with an imposed "
                      "metric (Marder, 'The Shape of the Edge of a Leaf').")
     from . import __version__
@@ -58,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar or optimizer log")
+    p.add_argument("--force", action="store_true",
+                   help="run even when the memory estimate exceeds the memory available")
     p.set_defaults(func=cmd_relax)
 
     p = sub.add_parser("shoot", help="Euler–Lagrange solution of Eq. VAR4 by shooting")
@@ -103,20 +147,7 @@ def main(argv: list[str] | None = None) -> int:
                         f"for sheets up to {INFO_STABILITY_ATOMS} atoms)")
     p.set_defaults(func=cmd_info)
 
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except InputError as exc:
-        msg = " ".join(str(exc).split()) if "\n" not in str(exc) else str(exc)
-        print(f"aseleaf: error: {msg}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as exc:
-        print(f"aseleaf: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM during a multi-stage job
-        print(f"aseleaf: stopped{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    return parser
 
 
 RELAX_FILES = ("leaf.traj", "summary.json", "checkpoint.npz", "relax.log")
@@ -127,7 +158,11 @@ def cmd_relax(args) -> int:
     out = _relax_out(args)
     paths = {name: out / name for name in RELAX_FILES}
     cfg = _resumed_config(args, paths) if args.resume else _new_config(args, paths)
+    from .memory import check
+
+    check(cfg, force=args.force)  # before the sheet is allocated
     atoms = cfg.build()
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     if not args.resume:
         for n in ("summary.json", "checkpoint.npz"):
@@ -135,7 +170,14 @@ def cmd_relax(args) -> int:
         for f in out.glob("checkpoint.stage*.npz"):
             f.unlink()
     _announce(cfg, atoms, paths, args)
-    summary, code = _run_relax(cfg, atoms, paths, args)
+    try:
+        summary, code = _run_relax(cfg, atoms, paths, args)
+    except BaseException:  # refused or stopped before the run wrote its state
+        if created and not any(paths[n].exists() for n in ("leaf.traj", "checkpoint.npz")):
+            paths["relax.log"].unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
     summary["status"] = {0: "converged", EXIT_NOT_CONVERGED: "not converged",
                          EXIT_DIVERGED: "diverged", EXIT_INTERRUPTED: "interrupted"}[code]
     summary.update({"energy_unit": "K a^3", "config": cfg.todict(),
@@ -196,11 +238,11 @@ def _resumed_config(args, paths: dict[str, Path]):
 
     saved = ck.load(paths["checkpoint.npz"])
     saved_cfg = saved["meta"]["user"]["config"]
-    if args.config:
-        cfg = load_config(args.config)
+    if args.config:  # files=False: the run's start (relax.initial) is not read again
+        cfg = load_config(args.config, files=False)
     else:
         relax_cfg = {**saved_cfg["relax"], "steps": saved["target_steps"]}
-        cfg = parse_config({**saved_cfg, "relax": relax_cfg})
+        cfg = parse_config({**saved_cfg, "relax": relax_cfg}, files=False)
     changed = [f"{k}: {a!r} -> {b!r}" for k, a, b in _config_changes(saved_cfg, cfg.todict())]
     if changed:
         raise InputError(f"cannot resume {str(paths['checkpoint.npz'].parent)!r}: the config "
@@ -375,6 +417,8 @@ def _add_sweep(sub) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
     p.add_argument("--quiet", action="store_true", help="no progress bar or lines")
+    p.add_argument("--force", action="store_true",
+                   help="run even a point whose memory estimate exceeds the memory available")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("sweep-plot", help="one key of a sweep's rows against another")
@@ -397,7 +441,7 @@ def cmd_sweep(args) -> int:
     if args.workers is not None and args.scheduler:
         raise InputError("--workers starts a local cluster; with --scheduler the cluster's "
                          "own workers run the points: give one of them")
-    sweep = load_sweep(args.config)
+    sweep = load_sweep(args.config, force=args.force)
     print(f"aseleaf sweep {sweep.name}: {len(sweep.points)} points over "
           f"{', '.join(sweep.keys)} -> {args.db}", file=sys.stderr, flush=True)
     report = run_sweep(sweep, args.db, workers=args.workers, scheduler=args.scheduler,

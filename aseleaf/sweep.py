@@ -10,8 +10,10 @@ A sweep file is a config of ``aseleaf relax`` ([sheet], [metric], [relax],
 
 Both at once give grid × zip. Each point is the base config with its dotted
 keys set, validated in full by :func:`aseleaf.config.parse_config` before
-any work starts; the first bad point ends in one :class:`InputError` naming
-the point and its keys. A point's id, :func:`point_hash`, is a stable hash of
+any work starts, with its metric checked on its sheet as ``aseleaf relax``
+checks it (:func:`aseleaf.config.sheet_problems`) and a ``relax.initial``
+trajectory read; the bad points end in one :class:`InputError` naming each
+point, its keys and what is wrong. A point's id, :func:`point_hash`, is a stable hash of
 its validated config (defaults filled in), so two files that spell the same
 run differently give it the same id.
 """
@@ -25,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import RunConfig, parse_config, read_toml
+from .config import RunConfig, parse_config, read_toml, sheet_problems
 from .errors import InputError
 
 __all__ = ["Point", "Sweep", "load_sweep", "parse_sweep", "expand", "point_hash", "column"]
@@ -71,14 +73,17 @@ def column(dotted: str) -> str:
     return dotted.replace(".", "_")
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, force: bool = False) -> Sweep:
     """Read a sweep file and validate every point (see the module docstring)."""
     path = Path(path)
-    return parse_sweep(read_toml(path, "sweep"), base=path.parent, name=path.stem)
+    return parse_sweep(read_toml(path, "sweep"), base=path.parent, name=path.stem, force=force)
 
 
-def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "sweep") -> Sweep:
-    """A :class:`Sweep` from a parsed sweep file; :class:`InputError` on the first bad point."""
+def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "sweep",
+                force: bool = False) -> Sweep:
+    """A :class:`Sweep` from a parsed sweep file; one :class:`InputError` naming every bad
+    point. A point whose memory estimate exceeds the memory available here is bad unless
+    ``force`` (:func:`aseleaf.memory.check`, done before its sheet is checked)."""
     data = dict(data)
     table = data.pop("sweep", None)
     if not isinstance(table, dict):
@@ -94,9 +99,18 @@ def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "swe
         raise InputError(f"sweep.name = {name!r} should be a non-empty string")
     combos = expand(table.get("grid", {}), table.get("zip", {}))
     keys = tuple(combos[0]) if combos else ()
-    points = tuple(_point(i, len(combos), values, data, base)
-                   for i, values in enumerate(combos))
-    return Sweep(name=name, keys=keys, points=points)
+    points, bad, checked = [], [], {}
+    for i, values in enumerate(combos):
+        try:
+            points.append(_point(i, len(combos), values, data, base, checked, force))
+        except InputError as exc:
+            bad.append(str(exc))
+    if len(bad) == 1:
+        raise InputError(bad[0])
+    if bad:
+        raise InputError(f"{len(bad)} of {len(combos)} points are invalid:\n  - "
+                         + "\n  - ".join(bad))
+    return Sweep(name=name, keys=keys, points=tuple(points))
 
 
 def expand(grid: Any, zipped: Any) -> list[dict[str, Any]]:
@@ -133,8 +147,12 @@ def _check_key(what: str, key: str) -> None:
 
 
 def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, Any],
-           base: Path | None) -> Point:
-    """Point ``index``: the base config with ``values`` set, validated."""
+           base: Path | None, checked: dict[str, list[str]], force: bool = False) -> Point:
+    """Point ``index``: the base config with ``values`` set, validated, its memory estimated
+    and its metric checked on its sheet (``checked``: the problems of each sheet and metric
+    checked so far)."""
+    from .memory import check as check_memory
+
     data = {s: dict(t) if isinstance(t, dict) else t for s, t in base_config.items()}
     for dotted, value in values.items():
         section, key = dotted.split(".")
@@ -145,6 +163,12 @@ def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, An
     label = ", ".join(f"{k} = {v!r}" for k, v in values.items())
     try:
         config = parse_config(data, base=base)
+        check_memory(config, force=force)  # before sheet_problems allocates the sheet's rows
+        sheet = json.dumps([config.sheet, config.metric], sort_keys=True, default=str)
+        if sheet not in checked:
+            checked[sheet] = sheet_problems(config)
+        if checked[sheet]:
+            raise InputError("; ".join(checked[sheet]))
     except InputError as exc:
         msg = str(exc).replace("invalid config, ", "").replace("\n  - ", "; ")
         msg = msg.removeprefix("invalid config: ")

@@ -302,3 +302,135 @@ def test_plot_refuses_a_trajectory_that_is_not_aseleafs(tmp_path, capsys):
         assert main(command) == 2
         assert "was not written by aseleaf" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["water.traj"]
+
+
+BIG = SMALL.replace("nx = 16", "nx = 200").replace("ny = 4", "ny = 40").replace(
+    "steps = 100", "steps = 100000").replace("fmax = 1e-3", "fmax = 1e-12")
+
+
+def test_ctrl_c_during_start_up_is_one_line_and_exit_130(tmp_path, capsys, monkeypatch):
+    """KeyboardInterrupt while the sheet is built (or a kernel compiles, or the start shape is
+    made) is the same one line and exit 130 as one during the run, and creates no folder."""
+    import aseleaf.sheet
+    from aseleaf.cli import EXIT_INTERRUPTED
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(aseleaf.sheet, "make_sheet", interrupted)
+    cfg = _write(tmp_path, SMALL)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == EXIT_INTERRUPTED
+    assert capsys.readouterr().err == "aseleaf: stopped\n"
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("sig, after", [("SIGINT", 0.3), ("SIGTERM", 0.3),
+                                        pytest.param("SIGINT", 1.0, marks=pytest.mark.slow),
+                                        pytest.param("SIGTERM", 1.0, marks=pytest.mark.slow)])
+def test_a_signal_at_start_up_is_one_line_and_exit_130(tmp_path, sig, after):
+    """The command as a user runs it, signalled while it imports NumPy, ASE and Numba (0.3 s)
+    or builds the 16,000-atom sheet and its start (1 s): never a traceback."""
+    import signal
+    import time
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("aseleaf")
+    cmd = [str(script)] if script.exists() else [
+        sys.executable, "-c", "import sys; from aseleaf.cli import main; sys.exit(main())"]
+    cfg = _write(tmp_path, BIG)
+    p = subprocess.Popen([*cmd, "relax", str(cfg), "--out", str(tmp_path / "o"), "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(after)
+    p.send_signal(getattr(signal, sig))
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and all(line.startswith("aseleaf") for line in
+                                          err.splitlines()), err
+    if "aseleaf: stopped" in err:  # before the run's loop: that line and nothing else
+        assert err.splitlines()[-1] in ("aseleaf: stopped", "aseleaf: stopped: SIGTERM")
+    else:  # in the loop: stopped cleanly, its state written
+        assert out.startswith("interrupted:")
+
+
+@pytest.mark.parametrize("initial, words", [
+    ("nope.traj", "no such trajectory file"), ("trunc.traj", "not a readable ASE trajectory"),
+    ("small.traj", "'small.traj' holds 64 atoms; this sheet has 128 (16 × 4 × 2)")])
+def test_a_bad_initial_trajectory_is_refused_before_the_run_folder_is_made(
+        tmp_path, capsys, initial, words):
+    import aseleaf
+
+    small = aseleaf.strip(8, 4, "1", period=8.0)
+    small.write(tmp_path / "small.traj")
+    (tmp_path / "trunc.traj").write_bytes((tmp_path / "small.traj").read_bytes()[:300])
+    cfg = _write(tmp_path, SMALL.replace('initial = "flat"', f'initial = "{initial}"'))
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"aseleaf: error: invalid config: relax.initial = '{initial}'")
+    assert words in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_run_stopped_while_its_start_is_made_leaves_no_folder(tmp_path, capsys, monkeypatch):
+    from aseleaf.cli import EXIT_INTERRUPTED
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    import importlib
+
+    # the module: the package's name aseleaf.relax is the function
+    monkeypatch.setattr(importlib.import_module("aseleaf.relax"), "initial_positions",
+                        interrupted)
+    cfg = _write(tmp_path, SMALL)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == EXIT_INTERRUPTED
+    assert capsys.readouterr().err.endswith("\naseleaf: stopped\n")  # after the start line
+    assert not (tmp_path / "out").exists()
+    (tmp_path / "kept").mkdir()  # a folder the user made is left, empty as it was
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "kept")]) == EXIT_INTERRUPTED
+    assert list((tmp_path / "kept").iterdir()) == []
+
+
+HUGE = SMALL.replace("nx = 16", "nx = 20000").replace("ny = 4", "ny = 2000").replace(
+    "period = 15.0", "period = 20000.0")
+
+
+def test_a_sheet_too_large_for_memory_is_refused_before_it_is_allocated(tmp_path, capsys,
+                                                                         monkeypatch):
+    import aseleaf.memory
+
+    monkeypatch.setattr(aseleaf.memory, "available", lambda: 16 * 2**30)
+    cfg = _write(tmp_path, HUGE)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    for words in ("20000 × 2000 × 2 = 80,000,000 atoms needs about 45.0 GiB",
+                  "sheet 11.4 GiB, LeafLBFGS 33.5 GiB", "16.0 GiB is available",
+                  "pass --force to try anyway"):
+        assert words in err, err
+    assert not (tmp_path / "out").exists()
+    # --force goes ahead: the small sheet with too little memory said to be there
+    monkeypatch.setattr(aseleaf.memory, "available", lambda: 2**20)
+    cfg = _write(tmp_path, SMALL)
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    assert main(["relax", str(cfg), "--out", str(tmp_path / "out"), "--force",
+                 "--quiet"]) == EXIT_NOT_CONVERGED
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("optimizer", ["FIRE", "LeafLBFGS"])
+def test_the_memory_estimate_is_near_the_measured_peak(tmp_path, optimizer):
+    """Peak resident memory of a fresh process relaxing 400,000 atoms for 12 steps, against
+    aseleaf.memory.estimate (measured: within 2-7 % at 1,000,000 atoms)."""
+    code = f"""
+import resource, aseleaf
+at = aseleaf.strip(500, 400, "1 - y/1e5", period=500.0)
+aseleaf.relax(at, fmax=1e-12, steps=12, optimizer={optimizer!r}, initial="flat",
+              progress=False, handle_signals=False, trajectory={str(tmp_path / 'm.traj')!r})
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+    from aseleaf.memory import estimate
+
+    peak = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True, timeout=300).stdout.split()[-1])
+    assert estimate(400_000, [optimizer], False)["total"] == pytest.approx(peak, rel=0.2)

@@ -44,11 +44,12 @@ fmax = 1e-3
 steps = {steps}
 initial = "flat"
 """
-#: 2 × 3 = 6 points, the two with relax.initial = "missing.traj" fail when they run
+#: 2 × 3 = 6 points; the two with relax.noise = 100 (atoms 100 a from their places) are valid
+#: and diverge at step 0 (bonds stretched beyond 10×)
 SWEEP = BASE + """
 [sweep]
 grid = { "metric.R" = [20.0, 30.0] }
-zip = { "relax.seed" = [0, 1, 2], "relax.initial" = ["flat", "flat", "missing.traj"] }
+zip = { "relax.seed" = [0, 1, 2], "relax.noise" = [1e-3, 1e-3, 100.0] }
 """
 BIN = Path(sys.executable).parent
 
@@ -112,6 +113,64 @@ def test_a_bad_point_stops_before_any_work(tmp_path, capsys, grid, words):
     assert not db.exists()
 
 
+def test_every_bad_point_is_named_before_any_work(tmp_path, capsys):
+    """The checks of ``aseleaf relax`` for every point, all listed at once: √g_xx ≤ 0 on the
+    sheet (R = 1.5: √g_xx = 1 − y/R < 0 at y = 1.59), a missing, a truncated and a foreign
+    trajectory, a trajectory of another sheet; exit 2, no database, no folder."""
+    from ase.build import bulk
+    from ase.calculators.emt import EMT
+    from ase.io import write as ase_write
+
+    import aseleaf
+
+    other = aseleaf.strip(8, 4, "1", period=8.0)
+    ase_write(tmp_path / "other.traj", other)
+    (tmp_path / "trunc.traj").write_bytes((tmp_path / "other.traj").read_bytes()[:300])
+    cu = bulk("Cu")
+    cu.calc = EMT()
+    cu.get_potential_energy()
+    ase_write(tmp_path / "emt.traj", cu)
+    initials = '["flat", "nope.traj", "trunc.traj", "emt.traj", "other.traj"]'
+    path = write(tmp_path, BASE + f'\n[sweep]\ngrid = {{ "metric.R" = [20.0, 1.5] }}\n'
+                 f'zip = {{ "relax.initial" = {initials} }}\n')
+    before = set(tmp_path.iterdir())
+    db = tmp_path / "results.db"
+    assert main(["sweep", str(path), "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("aseleaf: error: 9 of 10 points are invalid:\n")
+    for words in (["point 2 of 10", "'nope.traj'", "no such trajectory file"],
+                  ["point 3 of 10", "'trunc.traj'", "not a readable ASE trajectory"],
+                  ["point 4 of 10", "'emt.traj'", "was not written by aseleaf"],
+                  ["point 5 of 10", "'other.traj' holds 64 atoms; this sheet has 128"],
+                  ["point 6 of 10 (metric.R = 1.5, relax.initial = 'flat')", "√g_xx = -0.05847",
+                   "must be finite and positive"]):
+        line = next(ln for ln in err.splitlines() if words[0] in ln)
+        assert all(w in line for w in words), line
+    assert set(tmp_path.iterdir()) == before
+
+
+def test_a_point_too_large_for_memory_is_refused_before_its_sheet_is_built(tmp_path, capsys,
+                                                                           monkeypatch):
+    """The memory estimate comes before the metric check, which would allocate the sheet's
+    rows; --force skips it (and the sweep then runs)."""
+    import aseleaf.lattice
+    import aseleaf.memory
+
+    built = []
+    monkeypatch.setattr(aseleaf.memory, "available", lambda: 16 * 2**30)
+    monkeypatch.setattr(aseleaf.lattice, "build_lattice",
+                        lambda spec, metric: built.append(spec.nx) or [])
+    path = write(tmp_path, BASE + '\n[sweep]\nzip = { "sheet.nx" = [16, 20000], "sheet.ny" = '
+                 '[4, 2000], "sheet.period" = [12.0, 20000.0] }\n')
+    db = tmp_path / "results.db"
+    assert main(["sweep", str(path), "--db", str(db)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("aseleaf: error: point 2 of 2 (sheet.nx = 20000, sheet.ny = 2000")
+    assert "80,000,000 atoms needs about 45.0 GiB" in err and "16.0 GiB is available" in err
+    assert built == [16] and not db.exists()
+    assert [p.config.sheet["nx"] for p in load_sweep(path, force=True).points] == [16, 20000]
+
+
 def test_point_hash_is_the_full_config(tmp_path):
     a = load_sweep(write(tmp_path, SWEEP, "a.toml"))
     # the same runs, with a default spelled out and the keys in another order
@@ -123,7 +182,7 @@ def test_point_hash_is_the_full_config(tmp_path):
     assert [p.hash for p in a.points] == [p.hash for p in b.points]
     assert len({p.hash for p in a.points}) == 6
     assert a.points[0].hash == point_hash(a.points[0].config.todict())
-    assert a.name == "a" and a.keys == ("metric.R", "relax.seed", "relax.initial")
+    assert a.name == "a" and a.keys == ("metric.R", "relax.seed", "relax.noise")
 
 
 # --- running --------------------------------------------------------------------------------
@@ -198,7 +257,7 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, l
     assert main(["sweep", str(path), "--db", target, *cluster, "--quiet"]) == 3
     out, err = capsys.readouterr()
     assert "6 points, 0 already done, 4 done now, 2 failed" in out
-    assert err.count("aseleaf: failed: point") == 2 and "no such trajectory file" in err
+    assert err.count("aseleaf: failed: point") == 2 and "is stretched" in err
     rows = _rows(target)
     assert len(rows) == 6 and len({r.point for r in rows}) == 6
     assert {r.point for r in rows} == {p.hash for p in load_sweep(path).points}
@@ -213,7 +272,7 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, l
         assert r.data["config"]["relax"]["seed"] == r.relax_seed
     assert {(r.metric_R, r.relax_seed) for r in done} == {(20.0, 0), (20.0, 1), (30.0, 0),
                                                           (30.0, 1)}
-    assert all("missing.traj" in r.error and r.relax_initial == "missing.traj" for r in failed)
+    assert all("diverged" in r.error and r.relax_noise == 100.0 for r in failed)
     ids = {r.point: r.id for r in done}
 
     # again: the done points are skipped, the failed ones retried (and fail again), one row each
@@ -562,3 +621,32 @@ def test_flower_compare_finds_each_row_of_the_csv_and_reports_what_differs(tmp_p
     out = capsys.readouterr().out
     assert "('R', 0.5, 48, 12, 2, 1): deep 3 -> 2" in out
     assert "series R: 2 of 2 points in the database, 1 agree" in out
+
+
+def test_load_rebuilds_a_rows_sheet_and_calculator(tmp_path):
+    """aseleaf.load("results.db@id=N"): the row's sheet with a live LeafCalculator, at the row's
+    positions: the same energy as the row's, and it relaxes on."""
+    import aseleaf
+    from aseleaf import sweep_db
+    from aseleaf.calculator import LeafCalculator
+    from aseleaf.sweep_run import run_point
+
+    sweep = load_sweep(write(tmp_path, BASE + '\n[sweep]\ngrid = { "metric.R" = [20.0, 30.0] }\n'))
+    target = str(tmp_path / "results.db")
+    db = sweep_db.connect(target)
+    ids = [sweep_db.write_result(db, sweep, p, run_point(p.config)) for p in sweep.points]
+    at = aseleaf.load(f"{target}@id={ids[1]}")
+    row = db.get(id=ids[1])
+    assert isinstance(at.calc, LeafCalculator) and len(at) == row.natoms == 128
+    assert at.calc.parameters["metric"]["R"] == 30.0
+    assert at.get_potential_energy() == pytest.approx(row.energy, rel=1e-12)
+    assert at.info["db_id"] == ids[1] and at.info["metric_R"] == 30.0
+    assert aseleaf.relax(at, fmax=1e-3, steps=10, progress=False).energy < row.energy
+    assert aseleaf.load(f"{target}@point={row.point}").info["db_id"] == ids[1]
+    for query, words in (("id=99", "no row matches"), ("sweep=sweep", "several rows match"),
+                         ("bogus==", "bad query")):
+        with pytest.raises(InputError, match=words):
+            aseleaf.load(f"{target}@{query}")
+    with pytest.raises(InputError, match="no such database"):
+        aseleaf.load(str(tmp_path / "nope.db@id=1"))
+    assert not (tmp_path / "nope.db").exists()

@@ -23,13 +23,14 @@ __version__ = "0.1.0"
 #: public name -> the module that defines it
 _NAMES = {"LeafCalculator": "calculator", "InputError": "errors", "RelaxDiverged": "errors",
           "load": "loading", "SheetSpec": "lattice", "RelaxResult": "relax", "relax": "relax",
-          "cylinder": "sheet", "strip": "sheet"}
+          "cylinder": "sheet", "strip": "sheet", "LeafLBFGS": "optimize",
+          "LeafNewton": "optimize.newton"}
 
 __all__ = [
     "analytic", "contact", "continuum", "elastica", "flower", "hessian", "mesh", "metric",
     "plots", "stability", "starts",
     "LeafCalculator", "InputError", "RelaxDiverged", "SheetSpec", "strip", "cylinder", "relax",
-    "RelaxResult", "load",
+    "RelaxResult", "load", "LeafLBFGS", "LeafNewton",
 ]
 
 

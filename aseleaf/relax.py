@@ -44,7 +44,8 @@ class RelaxResult:
     ``history`` holds rows (step, energy, fmax) every
     :data:`aseleaf.run.HISTORY_EVERY` steps and at the last. ``wall_s`` is
     this call's wall time, from the optimizer's set-up to the end of its loop
-    (the start shape or checkpoint read before it is not counted);
+    (the start shape or checkpoint read before it is not counted, nor the first
+    run's compilation of the kernels: :func:`aseleaf.warmup.compile_kernels`);
     ``wall_s_total`` is ``wall_s`` plus the ``wall_s`` of every earlier part
     of the run that this one resumed, so it equals ``wall_s`` on a fresh run
     and is never smaller. With ``escape``, both include the stability checks
@@ -234,9 +235,12 @@ def relax(
     """
     from threadpoolctl import threadpool_limits
 
+    from .warmup import compile_kernels
+
     _check_arguments(atoms, fmax, steps, optimizer, free_period, checkpoint, resume)
     run_meta = {"optimizer": optimizer, "free_period": bool(free_period),
                 "calc": atoms.calc.todict(), "user": meta or {}}
+    compile_kernels(atoms, optimizer, free_period, announce=progress is not False)
     saved, label = None, "resumed"
     if resume:
         saved = _resume(atoms, checkpoint, run_meta)

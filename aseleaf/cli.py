@@ -137,6 +137,22 @@ def _parser() -> _Parser:
     p.add_argument("--out", help="PNG or PDF (default: beside the trajectory)")
     p.set_defaults(func=cmd_plot)
 
+    p = sub.add_parser("render", help="a lit 3-D view of a sheet, as the figures draw it")
+    p.add_argument("traj")
+    p.add_argument("-o", "--out", help="PNG or PDF (default: beside the trajectory, .png)")
+    p.add_argument("--frame", type=int, default=-1, help="trajectory frame (default the last)")
+    p.add_argument("--color-by", default="height",
+                   help="height, energy (per atom), overlaps, or a per-atom array of the frame "
+                        "(default height)")
+    p.add_argument("--elev", type=float, default=35.0, help="view elevation, degrees")
+    p.add_argument("--azim", type=float, default=-60.0, help="view azimuth, degrees")
+    p.add_argument("--tiles", type=int, default=1,
+                   help="periods of an x-periodic strip drawn side by side")
+    p.add_argument("--zoom", type=float, default=1.0, help="scale of the box in the figure")
+    p.add_argument("--title", help="title above the view")
+    p.add_argument("--dpi", type=int, default=150)
+    p.set_defaults(func=cmd_render)
+
     _add_sweep(sub)
 
     p = sub.add_parser("info", help="describe an aseleaf trajectory")
@@ -404,6 +420,23 @@ def cmd_plot(args) -> int:
     load(args.traj, 0)  # not aseleaf's (e.g. an EMT run): the same refusal as info and export
     out = args.out or str(Path(args.traj).with_suffix(".png"))
     print(plots.convergence(args.traj, out))
+    return 0
+
+
+def cmd_render(args) -> int:
+    from . import plots
+    from .io import load
+
+    out = plots.check_suffix(args.out or Path(args.traj).with_suffix(".png"))
+    if args.tiles < 1 or not args.zoom > 0 or args.dpi < 1:
+        raise InputError(f"--tiles and --dpi must be ≥ 1 and --zoom > 0, got {args.tiles}, "
+                         f"{args.dpi}, {args.zoom}")
+    atoms = load(args.traj, args.frame)
+    if args.tiles > 1 and not (atoms.pbc[0] and atoms.calc.lattice.spec.geometry == "strip"):
+        raise InputError(f"--tiles {args.tiles} needs an x-periodic strip")
+    print(plots.render_sheet(atoms, out, color_by=args.color_by, elev=args.elev,
+                             azim=args.azim, tiles=args.tiles, zoom=args.zoom,
+                             title=args.title, dpi=args.dpi))
     return 0
 
 

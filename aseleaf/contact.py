@@ -318,6 +318,12 @@ def overlaps(atoms: Atoms, distance: float = 0.5, material_distance: float = 4.0
 
     ``atoms`` is an aseleaf sheet (its LeafCalculator carries the sheet and metric).
     """
+    return int(overlapping(atoms, distance, material_distance).sum())
+
+
+def overlapping(atoms: Atoms, distance: float = 0.5,
+                material_distance: float = 4.0) -> np.ndarray:
+    """Per atom (N,) bool: the atoms :func:`overlaps` counts."""
     params = getattr(getattr(atoms, "calc", None), "parameters", None) or {}
     if "sheet" not in params or "metric" not in params:
         raise InputError("overlaps() needs an aseleaf sheet (Atoms from aseleaf.strip, "
@@ -330,7 +336,10 @@ def overlaps(atoms: Atoms, distance: float = 0.5, material_distance: float = 4.0
     pos = np.ascontiguousarray(atoms.positions, dtype=np.float64)
     cellx = np.array(atoms.cell[0], dtype=np.float64) if atoms.pbc[0] else np.zeros(3)
     i_p, j_p, _ = far_pairs(model, pos, cellx, float(distance), float(material_distance))
-    return int(np.unique(np.concatenate([i_p, j_p])).size)
+    mask_i = np.zeros(len(atoms), dtype=bool)
+    mask_i[i_p] = True
+    mask_i[j_p] = True
+    return mask_i
 
 
 # ---------------------------------------------------------------------------

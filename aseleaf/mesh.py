@@ -58,7 +58,7 @@ __all__ = ["FORMATS", "grid_shape", "height_modes", "faces", "boundary_edges", "
 
 #: file suffix -> trimesh file type
 FORMATS = {".glb": "glb", ".ply": "ply", ".stl": "stl", ".obj": "obj"}
-COLOR_BY = ("energy", "height")
+COLOR_BY = ("energy", "height", "overlaps")
 
 
 def _sheet(atoms: Atoms) -> dict[str, Any]:
@@ -164,7 +164,8 @@ def height_modes(atoms: Atoms) -> tuple[np.ndarray, np.ndarray]:
 
 def atom_values(atoms: Atoms, color_by: str | np.ndarray = "energy") -> np.ndarray:
     """Per-atom scalars (N,): ``"energy"`` (atoms.get_potential_energies(), 𝒦a³ per atom),
-    ``"height"`` (z, or the radius for a cylinder), the name of a per-atom array of
+    ``"height"`` (z, or the radius for a cylinder), ``"overlaps"`` (1 for the atoms
+    :func:`aseleaf.contact.overlaps` counts, else 0), the name of a per-atom array of
     ``atoms``, or an array of length N."""
     n = len(atoms)
     if isinstance(color_by, str):
@@ -174,6 +175,10 @@ def atom_values(atoms: Atoms, color_by: str | np.ndarray = "energy") -> np.ndarr
             if _sheet(atoms).get("geometry") == "cylinder":
                 return np.hypot(atoms.positions[:, 0], atoms.positions[:, 1])
             return atoms.positions[:, 2].copy()
+        if color_by == "overlaps":
+            from .contact import overlapping
+
+            return overlapping(atoms).astype(float)
         if color_by in atoms.arrays and atoms.arrays[color_by].shape == (n,):
             return np.asarray(atoms.arrays[color_by], dtype=float)
         scalars = sorted(k for k, v in atoms.arrays.items() if v.shape == (n,))

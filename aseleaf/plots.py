@@ -30,8 +30,9 @@ __all__ = ["FORMATS", "render_sheet", "sheet_surface", "shaded_triangles", "shad
            "material_plane", "convergence", "save", "new_figure"]
 
 FORMATS = (".png", ".pdf")
-LABELS = {"height": "height z / a", "energy": r"energy per atom / $\mathcal{K}a^3$"}
-CMAPS = {"height": "viridis", "energy": "magma"}
+LABELS = {"height": "height z / a", "energy": r"energy per atom / $\mathcal{K}a^3$",
+          "overlaps": "overlapping atom (1) or not (0)"}
+CMAPS = {"height": "viridis", "energy": "magma", "overlaps": "coolwarm"}
 
 
 def new_figure(**kwargs) -> Figure:

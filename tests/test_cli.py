@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from aseleaf.cli import EXIT_NOT_CONVERGED, main
@@ -298,10 +299,48 @@ def test_plot_refuses_a_trajectory_that_is_not_aseleafs(tmp_path, capsys):
     water.get_potential_energy()
     path = tmp_path / "water.traj"
     write(path, water)
-    for command in (["plot", str(path)], ["info", str(path)]):
+    for command in (["plot", str(path)], ["info", str(path)], ["render", str(path)]):
         assert main(command) == 2
         assert "was not written by aseleaf" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["water.traj"]
+
+
+def test_render_draws_any_frame_and_refuses_bad_options_before_drawing(tmp_path, capsys):
+    """aseleaf render: a PNG of the last frame (coloured by height, energy or overlaps), and
+    every bad option exit 2 with nothing written."""
+    import aseleaf
+
+    at = aseleaf.strip(60, 8, "1 - y/40", period=50.0, start="analytic")
+    traj = tmp_path / "leaf.traj"
+    aseleaf.relax(at, fmax=1e-2, steps=200, trajectory=traj, progress=False)
+    for color in ("height", "energy", "overlaps"):
+        out = tmp_path / f"{color}.png"
+        assert main(["render", str(traj), "-o", str(out), "--color-by", color,
+                     "--tiles", "2", "--elev", "20"]) == 0
+        assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["render", str(traj)]) == 0 and (tmp_path / "leaf.png").is_file()
+    capsys.readouterr()
+    before = sorted(p.name for p in tmp_path.iterdir())
+    for bad, why in ((["--color-by", "bogus"], "color_by='bogus' is not known"),
+                     (["-o", str(tmp_path / "x.jpg")], "unknown suffix '.jpg'"),
+                     (["--tiles", "0"], "--tiles and --dpi must be"),
+                     (["--frame", "99"], "99")):
+        assert main(["render", str(traj), *bad]) == 2, bad
+        assert why in capsys.readouterr().err
+    assert main(["render", str(tmp_path / "nope.traj")]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_overlaps_colouring_marks_the_counted_atoms():
+    import aseleaf
+    from aseleaf.contact import overlapping, overlaps
+    from aseleaf.mesh import atom_values
+
+    leaf = aseleaf.strip(600, 60, "0.7*exp(-y/12) + 0.3*exp(-y/36)", period=49.0,
+                         origin="edge", start="waves", modes=[(6, 0.7, 12.0), (2, 0.3, 36.0)])
+    mask = overlapping(leaf)
+    assert mask.dtype == bool and mask.sum() == overlaps(leaf) == 4554  # README's count
+    assert np.array_equal(atom_values(leaf, "overlaps"), mask.astype(float))
 
 
 BIG = SMALL.replace("nx = 16", "nx = 200").replace("ny = 4", "ny = 40").replace(

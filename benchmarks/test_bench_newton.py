@@ -9,7 +9,9 @@ Cases (issue 21's targets):
   start: fmax 1e-4 at E ≤ 4.22 in at most 3× LeafLBFGS's wall time to 1e-4;
 * ``full``: Fig. `Membrane_setup` (72,000 atoms, waves start): fmax 1e-4 at an
   energy no higher than LeafLBFGS's in no more wall time, then 1e-8 in at most twice;
-* ``trumpet``: Fig. `trumpet` (b) (24,000 atoms, taper start): as ``full``.
+* ``trumpet``: Fig. `trumpet` (b) (24,000 atoms, taper start): as ``full``;
+* ``quick_contact``: the quick sheet with self-contact on, read as ``quick`` (the
+  overlapping atoms show what a lower energy without contact is bought with).
 
 Each row is one optimizer driven as relax() drives it (BLAS held to one thread),
 with the steps, wall time and energy at the first step below fmax 1e-4 and at
@@ -105,10 +107,16 @@ def run(make, name: str, fmax: float, steps: int = 300_000, **kwargs) -> dict:
     return row
 
 
+#: LeafNewton's trust-region Newton phase as measured against the line search
+TRUST = {"trust": True, "cg_maxiter": 30}
+
+
 def case(sheet: str, newton_fmax: float = 1e-8, projected: bool | None = None) -> list[dict]:
-    """LeafLBFGS to 1e-4, then LeafNewton (and its projected descent) to ``newton_fmax``."""
+    """LeafLBFGS to 1e-4, then LeafNewton (line search, trust region, and on the quick sheet
+    the projected descent) to ``newton_fmax``."""
     make = SHEETS[sheet]
-    rows = [run(make, "LeafLBFGS", 1e-4), run(make, "LeafNewton", newton_fmax)]
+    rows = [run(make, "LeafLBFGS", 1e-4), run(make, "LeafNewton", newton_fmax),
+            run(make, "LeafNewton", newton_fmax, **TRUST)]
     if projected if projected is not None else sheet in ("quick",):
         rows.append(run(make, "LeafNewton", newton_fmax, descent="projected"))
     return rows
@@ -135,7 +143,7 @@ def verdicts(sheet: str, rows: list[dict]) -> list[str]:
             ok = r["fmax"] <= 1e-8 and r["wall_s"] <= base["wall_s"]
             out.append(f"{r['name']}: 1e-8 in {r['wall_s'] / base['wall_s']:.2f}× LeafLBFGS's "
                        f"wall to 1e-4 (target ≤ 1) -> {'met' if ok else 'NOT met'}")
-        elif sheet == "quick":
+        elif sheet in ("quick", "quick_contact"):
             ratio = first[1] / base["wall_s"]
             ok = first[2] <= TARGETS["quick_energy"] and ratio <= TARGETS["quick_ratio"]
             out.append(f"{r['name']}: fmax 1e-4 at E = {first[2]:.6f} (target ≤ 4.22) in "

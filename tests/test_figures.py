@@ -28,6 +28,8 @@ def test_trumpet_quick(tmp_path):
     assert s["headline"].startswith("(a) bound 1: 0 ripples")
     for n in ("a", "b"):  # stamped unless the quick panel met the full figure's fmax 1e-3
         assert (s[n]["quick_note"] != "") == (not s[n]["converged"] or s[n]["fmax"] > 1e-3)
+        deep = s[n]["deep"]  # LeafNewton's deep stage ends at a minimum
+        assert deep["converged"] and deep["fmax"] < 1e-8 and deep["lambda_min"] > -2e-6
 
 
 def test_example_script_runs(tmp_path, capsys):

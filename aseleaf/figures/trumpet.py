@@ -6,8 +6,9 @@ R∞: bound 23.9, the rim ripples. Each panel starts on the tapered surface of
 revolution nearest its metric (:func:`aseleaf.starts.taper_profile`: rows at
 radius R∞√g_xx(y) where a unit-speed meridian allows, compressed where it does
 not) with seeded noise, and relaxes through :func:`aseleaf.buckle.buckle`
-(FIRE, then LBFGS). ``quick`` keeps both metrics' character on nx = 96
-(R∞ = 15.3): (a) k = 2π/96, bound 1; (b) k = 1/2, bound 7.6.
+(FIRE, then LBFGS; the deep stage LeafNewton to a minimum). ``quick`` keeps
+both metrics' character on nx = 96 (R∞ = 15.3): (a) k = 2π/96, bound 1; (b)
+k = 1/2, bound 7.6.
 """
 
 from __future__ import annotations
@@ -31,13 +32,18 @@ if TYPE_CHECKING:
 #: sizes and stopping rules (measured: see examples/trumpet.py). Each panel relaxes through
 #: its stages (optimizer, fmax, steps); the panel's state is the end of the second stage
 #: (fmax 1e-3 reached by FIRE, or finished by LBFGS), the third is the "deep" relaxation.
+#: The deep stage is LeafNewton to fmax 1e-8, a minimum (ASE's LBFGS, capped at 10,000 steps,
+#: stopped (b) at fmax 2.7e-3; LeafLBFGS's fmax 1e-4 state of (b) is a saddle, λ_min −9.4e-4).
 FULL = {"nx": 300, "ny": {"a": 40, "b": 40}, "k_b": 0.5, "every": 400,
-        "stages": {"a": (("FIRE", 1e-3, 3000), ("LBFGS", 1e-3, 20_000), ("LBFGS", 1e-4, 10_000)),
+        "stages": {"a": (("FIRE", 1e-3, 3000), ("LBFGS", 1e-3, 20_000),
+                         ("LeafNewton", 1e-8, 200_000)),
                    "b": (("FIRE", 1e-3, 40_000), ("LBFGS", 1e-3, 20_000),
-                         ("LBFGS", 1e-4, 10_000))}}
+                         ("LeafNewton", 1e-8, 200_000))}}
 QUICK = {"nx": 96, "ny": {"a": 12, "b": 10}, "k_b": 0.25, "every": 100,
-         "stages": {"a": (("FIRE", 1e-3, 1000), ("LBFGS", 1e-3, 3000), ("LBFGS", 1e-4, 1000)),
-                    "b": (("FIRE", 1e-3, 3000), ("LBFGS", 1e-3, 1000), ("LBFGS", 1e-4, 500))}}
+         "stages": {"a": (("FIRE", 1e-3, 1000), ("LBFGS", 1e-3, 3000),
+                          ("LeafNewton", 1e-8, 20_000)),
+                    "b": (("FIRE", 1e-3, 3000), ("LBFGS", 1e-3, 1000),
+                          ("LeafNewton", 1e-8, 20_000))}}
 SEED = 0
 NOISE = 1e-2
 PANEL_STAGE = 1  # the stage whose end is the panel's picture and trumpet_<name>.traj
@@ -60,6 +66,7 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
 
     import aseleaf
     from aseleaf.metric import Inverse
+    from aseleaf.stability import stability
 
     atoms = aseleaf.cylinder(nx, ny, Inverse(k), layers=layers, noise=NOISE, seed=seed,
                              start="taper", contact=contact)
@@ -94,6 +101,7 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
         "wall_s": run.wall_s, "rim_planarity": d["rim_planarity"],
         "gauss_bonnet": d["gauss_bonnet"],
         "deep": {"ripples": ripples(deep), "energy": run.stages[-1]["energy"],
+                 "lambda_min": stability(deep, k=1).lowest,
                  "fmax": run.stages[-1]["fmax"], "converged": run.stages[-1]["converged"],
                  "steps": run.steps, "rim_planarity": rim_planarity(deep),
                  "gauss_bonnet": gauss_bonnet(deep).todict()},
@@ -170,6 +178,8 @@ def make(out: Path, quick: bool = False, contact: bool | dict | None = None) -> 
         f"({n}) bound {summary[n]['bound']:.3g}: {summary[n]['ripples']} ripples, "
         f"E = {summary[n]['energy']:.6f} K a^3, {summary[n]['overlaps']} overlapping atoms"
         + (f" ({summary[n]['quick_note']})" if summary[n]["quick_note"] else "")
+        + f", deep {summary[n]['deep']['ripples']} ripples at E = "
+          f"{summary[n]['deep']['energy']:.6f} (fmax {summary[n]['deep']['fmax']:.1e})"
         for n in ("a", "b"))
     path = out / "summary.json"
     summary["files"].append(str(path))

@@ -240,7 +240,7 @@ def relax(
     _check_arguments(atoms, fmax, steps, optimizer, free_period, checkpoint, resume)
     run_meta = {"optimizer": optimizer, "free_period": bool(free_period),
                 "calc": atoms.calc.todict(), "user": meta or {}}
-    compile_kernels(atoms, optimizer, free_period, announce=progress is not False)
+    compile_kernels(atoms, optimizer, free_period, relax, announce=progress is not False)
     saved, label = None, "resumed"
     if resume:
         saved = _resume(atoms, checkpoint, run_meta)

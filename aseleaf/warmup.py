@@ -15,6 +15,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 __all__ = ["compile_kernels", "ANNOUNCE_AFTER"]
@@ -26,7 +27,7 @@ ANNOUNCE_AFTER = 1.5
 _done: set[tuple] = set()  # what this process has warmed up already
 
 
-def compile_kernels(atoms, optimizer: str, free_period: bool = False,
+def compile_kernels(atoms, optimizer: str, free_period: bool, relax: Callable[..., Any],
                     announce: bool = True) -> float:
     """Compile (or load from Numba's cache) every kernel a relaxation of ``atoms`` by
     ``optimizer`` calls, on a 12 × 4 sheet of the same geometry, layers and contact
@@ -40,6 +41,8 @@ def compile_kernels(atoms, optimizer: str, free_period: bool = False,
         A name of :data:`aseleaf.optimizers.OPTIMIZERS`.
     free_period : bool
         Whether the run relaxes λ too (the stress kernels).
+    relax : callable
+        :func:`aseleaf.relax` (passed in: that module calls this one).
     announce : bool
         Say on stderr, after :data:`ANNOUNCE_AFTER` s, that kernels are being compiled,
         and when they are done.
@@ -65,7 +68,7 @@ def compile_kernels(atoms, optimizer: str, free_period: bool = False,
         timer.start()
     _done.add(key)  # first: the tiny run goes through relax(), which calls this
     try:
-        _tiny_run(key, contact, optimizer, free_period)
+        _tiny_run(key, contact, optimizer, free_period, relax)
     except Exception:  # a warm-up that fails costs nothing: the run compiles what it needs
         pass
     except BaseException:  # Ctrl-C: the next run warms up again
@@ -81,10 +84,9 @@ def compile_kernels(atoms, optimizer: str, free_period: bool = False,
 
 
 def _tiny_run(key: tuple, contact: dict[str, Any] | None, optimizer: str,
-              free_period: bool) -> None:
+              free_period: bool, relax: Callable[..., Any]) -> None:
     """relax() on a 12 × 4 sheet of the same kind: the same loop, checks and optimizer."""
     from .contact import overlaps
-    from .relax import relax
     from .sheet import cylinder, strip
 
     geometry, periodic, layers = key[:3]

@@ -471,7 +471,7 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
     from aseleaf.memory import estimate
 
     warm = (f"import aseleaf; from aseleaf.warmup import compile_kernels; compile_kernels("
-            f"aseleaf.strip(20, 4, '1 - y/1e5', period=20.0), {optimizer!r})")
+            f"aseleaf.strip(20, 4, '1 - y/1e5', period=20.0), {optimizer!r}, False, aseleaf.relax)")
     subprocess.run([sys.executable, "-c", warm], check=True, timeout=300)  # compiling: +34 %
     peak = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                               check=True, timeout=300).stdout.split()[-1])

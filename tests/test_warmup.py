@@ -33,7 +33,7 @@ SCRIPT = textwrap.dedent("""
     extra = {"period": 30.0} if geometry == "strip" else {}
     at = make(30, 6, {"kind": "linear", "sqrt_g0": 1.0, "R": 40.0}, contact=contact,
               noise=0.02, seed=1, **extra)
-    compile_kernels(at, optimizer, free, announce=False)
+    compile_kernels(at, optimizer, free, aseleaf.relax, announce=False)
     before = signatures()
     aseleaf.relax(at, fmax=1e-5, steps=300, optimizer=optimizer, free_period=free,
                   progress=False)
@@ -58,9 +58,9 @@ def test_the_warm_up_is_once_per_kind_of_run_and_announced(monkeypatch, capsys):
     at = aseleaf.strip(20, 4, {"kind": "linear", "sqrt_g0": 1.0, "R": 40.0}, period=20.0)
     monkeypatch.setattr(warmup, "_done", set())
     monkeypatch.setattr(warmup, "ANNOUNCE_AFTER", 0.0)
-    assert warmup.compile_kernels(at, "FIRE") > 0
+    assert warmup.compile_kernels(at, "FIRE", False, aseleaf.relax) > 0
     err = capsys.readouterr().err
     assert "compiling the kernels" in err and "kernels ready in" in err
-    assert warmup.compile_kernels(at, "FIRE") == 0.0  # the same kind: done already
-    assert warmup.compile_kernels(at, "LeafLBFGS", announce=False) > 0
+    assert warmup.compile_kernels(at, "FIRE", False, aseleaf.relax) == 0.0  # done already
+    assert warmup.compile_kernels(at, "LeafLBFGS", False, aseleaf.relax, announce=False) > 0
     assert capsys.readouterr().err == ""

@@ -462,11 +462,12 @@ def test_the_memory_estimate_is_near_the_measured_peak(tmp_path, optimizer):
     """Peak resident memory of a fresh process relaxing 400,000 atoms for 12 steps, against
     aseleaf.memory.estimate (measured: within 2-7 % at 1,000,000 atoms)."""
     code = f"""
-import resource, aseleaf
+import aseleaf
 at = aseleaf.strip(500, 400, "1 - y/1e5", period=500.0)
 aseleaf.relax(at, fmax=1e-12, steps=12, optimizer={optimizer!r}, initial="flat",
               progress=False, handle_signals=False, trajectory={str(tmp_path / 'm.traj')!r})
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+hwm = [line for line in open("/proc/self/status") if line.startswith("VmHWM:")][0]
+print(int(hwm.split()[1]) * 1024)  # ru_maxrss would carry pytest's own peak over the exec
 """
     from aseleaf.memory import estimate
 

@@ -82,8 +82,10 @@ def run(make, name: str, fmax: float, steps: int = 300_000, **kwargs) -> dict:
     from aseleaf.contact import overlaps
     from aseleaf.optimizers import OPTIMIZERS
     from aseleaf.stability import stability
+    from aseleaf.warmup import compile_kernels
 
     at = make()
+    compile_kernels(at, name, False, aseleaf.relax, announce=False)  # not in the timing
     opt = OPTIMIZERS[name].load()(at, logfile=None, **kwargs)
     first = None
     t0 = time.perf_counter()
@@ -109,14 +111,22 @@ def run(make, name: str, fmax: float, steps: int = 300_000, **kwargs) -> dict:
 
 #: LeafNewton's trust-region Newton phase as measured against the line search
 TRUST = {"trust": True, "cg_maxiter": 30}
+#: runs of each row, the fastest kept: single runs of the strip's 0.2-0.4 s vary by 1.6x here
+REPEAT = {"strip": 7}
 
 
 def case(sheet: str, newton_fmax: float = 1e-8, projected: bool | None = None) -> list[dict]:
     """LeafLBFGS to 1e-4, then LeafNewton (line search, trust region, and on the quick sheet
     the projected descent) to ``newton_fmax``."""
     make = SHEETS[sheet]
-    rows = [run(make, "LeafLBFGS", 1e-4), run(make, "LeafNewton", newton_fmax),
-            run(make, "LeafNewton", newton_fmax, **TRUST)]
+    repeat = REPEAT.get(sheet, 1)
+
+    def best(*args, **kwargs):  # the fastest of ``repeat`` runs (the machine is shared)
+        return min((run(make, *args, **kwargs) for _ in range(repeat)),
+                   key=lambda r: r["wall_s"])
+
+    rows = [best("LeafLBFGS", 1e-4), best("LeafNewton", newton_fmax),
+            best("LeafNewton", newton_fmax, **TRUST)]
     if projected if projected is not None else sheet in ("quick",):
         rows.append(run(make, "LeafNewton", newton_fmax, descent="projected"))
     return rows

@@ -20,15 +20,18 @@ d     partner             bond
 (:func:`forward`). A column c + o outside 0…nx−1 wraps with shift ±1 when the
 sheet is periodic in x and is no bond otherwise. Every atom has at most 12
 neighbours: its own forward bonds and the forward bonds of others that end
-on it (:func:`_neighbour`).
+on it (:func:`neighbour`).
 
-Rest lengths r_b² come as tables ``rin`` (layers, ny, 3) and ``rup``
-(layers − 1, ny, 3) per (layer, row, direction) when the metric depends on y
-alone, or as per-bond tables ``rin_x`` (layers, ny, 3, nx + 2) and ``rup_x``
-(layers − 1, ny, 3, nx + 2), bond from column c at index c + 1, with ghost
-columns 0 and nx + 1 holding the wrapped neighbours' values.
+Rest lengths r_b² come as one flat table ``rest`` (:class:`aseleaf.lattice.Lattice`):
+the in-layer bonds (layers, ny, 3), then the bonds to the layer above
+(layers − 1, ny, 3), each entry ``width`` long. ``width`` is 1 when the metric
+depends on y alone (one value per layer, row and direction) and nx + 2 when it
+depends on x (the bond from column c at index c + 1, ghost columns 0 and
+nx + 1 holding the wrapped neighbours' values); :func:`rest_index` finds an
+entry.
 
-:func:`stencil` is the fast kernel, one fused pass: rows are copied in turn
+:func:`stencil_rows` is the fast kernel (:func:`stencil_parallel` runs it on
+blocks of rows, one per thread), one fused pass: rows are copied in turn
 into a rolling buffer of three rows (x, y, z apart, with ghost columns that
 hold the periodic images x_{nx−1} − c and x_0 + c), and each atom sums its
 own force from all its bonds (each bond is evaluated from both ends; the

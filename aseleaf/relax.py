@@ -5,7 +5,10 @@ or resumes (a checkpoint), hands the loop to a :class:`aseleaf.run.Run`, which
 owns the trajectory, checkpoints, guard, signals and progress, and returns a
 :class:`RelaxResult`. ASE optimizers make many small NumPy/BLAS calls per
 step; on a small machine multi-threaded BLAS makes them much slower, so BLAS
-is held to one thread (threadpoolctl) while the Numba kernels use every core.
+is held to one thread (threadpoolctl). The Numba kernels run on
+``ASELEAF_THREADS`` threads (:data:`aseleaf.calculator.THREADS`, default 1:
+serial wins on a loaded 2-core machine), and LeafNewton's factorisations on
+every core (:data:`aseleaf.cholesky.THREADS`).
 """
 
 from __future__ import annotations

@@ -83,8 +83,10 @@ def strip(nx: int, ny: int, metric: Metric | dict | str, period: float | None = 
     a, K : float
         Nearest-neighbour distance and the modulus 𝒦 of Eq. `energy2`.
     start : str
-        A starting shape of :mod:`aseleaf.starts` (flat, analytic, waves);
-        ``noise`` (units of a), ``seed`` and ``options`` are passed to it.
+        A starting shape of :mod:`aseleaf.starts` that applies to strips (flat,
+        analytic, waves, elastica, refine; :func:`aseleaf.starts.applicable`
+        says which suit a metric); ``noise`` (units of a), ``seed`` and
+        ``options`` are passed to it.
         The default is the ideal flat strip, compressed uniformly into λ.
     contact : None, bool or dict
         Self-contact (:mod:`aseleaf.contact`): True for the defaults (radius a,

@@ -1,4 +1,6 @@
-"""Exceptions. The CLI turns :class:`InputError` into one line and exit code 2,
+"""Exceptions: bad input and a relaxation that diverged.
+
+The CLI turns :class:`InputError` into one line and exit code 2,
 :class:`RelaxDiverged` into exit code 3."""
 
 

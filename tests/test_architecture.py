@@ -6,6 +6,7 @@ that imports the package (``import aseleaf``) depends on everything
 """
 
 import ast
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -18,32 +19,17 @@ MAX_LINES = 80
 RELAX_LINES = 60
 
 
-def _modules() -> dict[str, Path]:
-    out = {}
-    for p in sorted(ROOT.rglob("*.py")):
-        parts = p.relative_to(ROOT.parent).with_suffix("").parts
-        out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = p
-    return out
+def _generator():
+    """docs/make_architecture.py, the one reader of the import graph."""
+    path = ROOT.parent / "docs" / "make_architecture.py"
+    spec = importlib.util.spec_from_file_location("make_architecture", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def import_graph() -> dict[str, set[str]]:
-    """module -> the package modules it imports (anywhere in its source)."""
-    mods = _modules()
-    graph = {}
-    for name, p in mods.items():
-        pkg = name if p.name == "__init__.py" else name.rpartition(".")[0]
-        deps = set()
-        for node in ast.walk(ast.parse(p.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1] if node.level else []
-                mod = ".".join(base + ([node.module] if node.module else []))
-                subs = [f"{mod}.{a.name}" for a in node.names if f"{mod}.{a.name}" in mods]
-                deps.update(subs or ([mod] if mod in mods else []))
-            elif isinstance(node, ast.Import):
-                deps.update(a.name for a in node.names if a.name in mods)
-        deps.discard(name)
-        graph[name] = deps
-    return graph
+make_architecture = _generator()
+import_graph = make_architecture.import_graph
 
 
 def _reaches(graph: dict[str, set[str]], a: str, b: str) -> bool:
@@ -77,10 +63,20 @@ def test_layers_import_downward(low, high):
     assert not _reaches(graph, low, high)
 
 
+def test_architecture_doc_holds_the_layers_of_the_imports():
+    """docs/architecture.md's table is what docs/make_architecture.py prints for this code
+    (rerun it with --write after moving an import)."""
+    doc = make_architecture.DOC.read_text()
+    begin, end = make_architecture.BEGIN, make_architecture.END
+    assert doc.count(begin) == 1 and doc.count(end) == 1
+    inside = doc.split(begin)[1].split(end)[0]
+    assert inside == "\n" + make_architecture.table()
+
+
 def function_lengths() -> list[tuple[int, str]]:
     """(lines without the docstring, module.function) for every function of the package."""
     out = []
-    for name, p in _modules().items():
+    for name, p in make_architecture.modules().items():
         for node in ast.walk(ast.parse(p.read_text())):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 n = node.end_lineno - node.lineno + 1

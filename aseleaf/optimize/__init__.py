@@ -1,5 +1,6 @@
-"""LBFGSB: SciPy's L-BFGS-B driven one force call at a time from ASE's step loop.
+"""aseleaf's own ASE optimizers, one force call per step: LBFGSB and LeafLBFGS (LeafNewton: newton).
 
+**LBFGSB**, SciPy's L-BFGS-B driven one force call at a time from ASE's step loop.
 SciPy's L-BFGS-B (Byrd, Lu, Nocedal & Zhu 1995, the C port of SciPy ≥ 1.15)
 is a reverse-communication routine: ``setulb`` returns whenever it wants the
 energy and gradient at a new point x, and keeps everything else — the

@@ -7,7 +7,7 @@ instability: the rim first chooses a number of waves, which then coarsen.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,7 +19,20 @@ from .cylinder_grid import cylinder_sheet
 from .errors import InputError
 from .rim import rim_measures
 
-__all__ = ["STAGES", "Buckling", "buckle"]
+__all__ = ["STAGES", "ONSET_AMPLITUDE", "Buckling", "buckle", "first_onset"]
+
+#: a rim amplitude (units of a) from which a frame counts as the onset of ripples
+ONSET_AMPLITUDE = 0.3
+
+
+def first_onset(rows: Iterable[dict[str, Any]], a: float = 1.0,
+                amplitude: float = ONSET_AMPLITUDE) -> dict[str, Any] | None:
+    """The first of ``rows`` (each with ``ripples`` and ``amplitude``, the rim's of one
+    frame) whose rim has ripples and an amplitude of at least ``amplitude`` a; None if
+    none does. Read lazily: rows after it are not computed."""
+    return next((h for h in rows if h["ripples"] > 0 and h["amplitude"] >= amplitude * a),
+                None)
+
 
 #: FIRE from the started cylinder to fmax 1e-3 (capped), LBFGS to finish the same fmax, then
 #: LBFGS to 1e-4: the "deep" stage, along which a strongly buckled rim keeps coarsening.
@@ -74,7 +87,8 @@ def _stage_history(path: Path, scratch: Atoms, k: int, name: str, offset: int
 
 def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
            trajectories: Sequence[str | Path] | None = None, every: int = 100,
-           onset_amplitude: float = 0.3, checkpoint_dir: str | Path | None = None) -> Buckling:
+           onset_amplitude: float = ONSET_AMPLITUDE,
+           checkpoint_dir: str | Path | None = None) -> Buckling:
     """Relax a cylinder stage by stage and watch its rim (default :data:`STAGES`).
 
     ``stages`` is a sequence of (optimizer, fmax, steps); each starts where
@@ -118,8 +132,7 @@ def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
             scratch.positions = atoms.positions
             done.append({**r.todict(), **rim_measures(scratch)})
     a = sheet.get("a", 1.0)
-    onset = next((h for h in history
-                  if h["amplitude"] >= onset_amplitude * a and h["ripples"] > 0), None)
+    onset = first_onset(history, a, onset_amplitude)
     return Buckling(stages=done, history=history,
                     onset_step=None if onset is None else onset["step"],
                     onset_ripples=0 if onset is None else onset["ripples"], wall_s=wall)

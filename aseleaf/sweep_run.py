@@ -34,8 +34,6 @@ WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_TH
               "MKL_NUM_THREADS": "1"}
 #: how long to wait for the scheduler at --scheduler
 SCHEDULER_TIMEOUT = "10s"
-#: a rim amplitude (units of a) from which a frame counts as the onset of ripples
-ONSET_AMPLITUDE = 0.3
 
 
 def _one_thread() -> None:
@@ -135,7 +133,7 @@ def measures(atoms, trajectories=None) -> dict[str, Any]:
     and, from the frames of ``trajectories`` (a path, or (path, first step)
     pairs of the stages in order), ``onset_ripples`` and ``onset_step``: the
     first frame whose rim has ripples and an amplitude of at least
-    :data:`ONSET_AMPLITUDE` a (0 and -1 if none). x-periodic strips: ``period``.
+    :data:`aseleaf.buckle.ONSET_AMPLITUDE` a (0 and -1 if none). x-periodic strips: ``period``.
     """
     sheet = atoms.calc.parameters["sheet"]
     if sheet["geometry"] == "cylinder":
@@ -155,23 +153,28 @@ def measures(atoms, trajectories=None) -> dict[str, Any]:
 
 def _onset(trajectories, atoms) -> dict[str, int]:
     """The first frame of the (trajectory, first step) pairs (positions on ``atoms``'s
-    lattice) with ripples; its step counted from the first stage's start."""
+    lattice) with ripples (:func:`aseleaf.buckle.first_onset`); its step counted from the
+    first stage's start."""
     from ase.io.trajectory import Trajectory
 
     from . import flower
+    from .buckle import first_onset
 
     a = float(atoms.calc.parameters["sheet"].get("a", 1.0))
     probe = atoms.copy()  # keeps the material coordinates the rim is found by
     probe.calc = atoms.calc
-    for path, first in trajectories:
-        with Trajectory(str(path)) as traj:
-            for frame in traj:
-                probe.positions = frame.positions
-                m = flower.rim_measures(probe)
-                if m["ripples"] > 0 and m["amplitude"] >= ONSET_AMPLITUDE * a:
-                    return {"onset_ripples": m["ripples"],
-                            "onset_step": first + int(frame.info["step"])}
-    return {"onset_ripples": 0, "onset_step": -1}
+
+    def rows():
+        for path, first in trajectories:
+            with Trajectory(str(path)) as traj:
+                for frame in traj:
+                    probe.positions = frame.positions
+                    yield {**flower.rim_measures(probe), "step": first + int(frame.info["step"])}
+
+    onset = first_onset(rows(), a)
+    if onset is None:
+        return {"onset_ripples": 0, "onset_step": -1}
+    return {"onset_ripples": onset["ripples"], "onset_step": onset["step"]}
 
 
 @dataclass

@@ -354,3 +354,16 @@ def test_buckle_resumes_from_its_stage_checkpoints(tmp_path, monkeypatch):
     assert [h["step"] for h in back.history] == sorted([h["step"] for h in ref.history] + [75])
     np.testing.assert_allclose(again.positions, whole.positions, atol=1e-10)
     assert back.stages[-1]["energy"] == pytest.approx(ref.stages[-1]["energy"], rel=1e-12)
+
+
+@pytest.mark.parametrize("rows, a, want", [
+    ([{"ripples": 0, "amplitude": 5.0}, {"ripples": 7, "amplitude": 0.2},
+      {"ripples": 9, "amplitude": 0.31}, {"ripples": 4, "amplitude": 9.0}], 1.0, 2),
+    ([{"ripples": 9, "amplitude": 0.31}], 2.0, None),  # 0.3 a with a = 2 is 0.6
+    ([], 1.0, None)])
+def test_first_onset_is_the_first_rippled_frame_above_the_amplitude(rows, a, want):
+    """One onset rule for buckle() and the sweeps: ripples > 0 and amplitude ≥ 0.3 a."""
+    from aseleaf.buckle import first_onset
+
+    got = first_onset(iter(rows), a)
+    assert (got is None) if want is None else got is rows[want]

@@ -73,17 +73,10 @@ from .metric import Metric, from_dict
 __all__ = ["ContactSpec", "Contact", "resolve", "problems", "overlaps", "far_pairs", "KEYS",
            "INNER"]
 
-#: contact parameters and their defaults in units of the lattice spacing a (stiffness in 𝒦)
-DEFAULTS = {"radius": 1.0, "stiffness": 1.0, "exclusion": 4.0, "skin": 0.5}
-KEYS = tuple(DEFAULTS)
-#: the working list's skin as a fraction of the searched list's (module docstring)
-INNER = 0.25
-FREE, CELL, CLOSED = 0, 1, 2  # material x: free ends, periodic with a cell, a closed cylinder
-
-
 @dataclass(frozen=True)
 class ContactSpec:
-    """The contact term's parameters: r_c, s (×𝒦), m and the Verlet skin (lengths absolute)."""
+    """The contact term's parameters: r_c, s (×𝒦), m and the Verlet skin (lengths absolute;
+    the defaults are those of a = 1, the one place they are written)."""
 
     radius: float = 1.0
     stiffness: float = 1.0
@@ -92,6 +85,19 @@ class ContactSpec:
 
     def todict(self) -> dict[str, float]:
         return asdict(self)
+
+
+#: contact parameters and their defaults in units of the lattice spacing a (stiffness in 𝒦)
+DEFAULTS = ContactSpec().todict()
+KEYS = tuple(DEFAULTS)
+#: the working list's skin as a fraction of the searched list's (module docstring)
+INNER = 0.25
+FREE, CELL, CLOSED = 0, 1, 2  # material x: free ends, periodic with a cell, a closed cylinder
+
+
+def _defaults(a: float) -> dict[str, float]:
+    """:data:`DEFAULTS` for lattice spacing a (the lengths × a)."""
+    return {k: v * (1.0 if k == "stiffness" else a) for k, v in DEFAULTS.items()}
 
 
 def problems(contact: Any, a: float = 1.0) -> list[str]:
@@ -107,7 +113,7 @@ def problems(contact: Any, a: float = 1.0) -> list[str]:
                 f"{', '.join(KEYS)}"]
     out = [f"unknown key contact.{k}; valid keys are {', '.join(KEYS)}"
            for k in sorted(set(contact) - set(KEYS), key=str)]
-    p = {k: DEFAULTS[k] * (1.0 if k == "stiffness" else a) for k in KEYS}
+    p = _defaults(a)
     for k in KEYS:
         v = contact.get(k, p[k])
         ok = (not isinstance(v, bool) and isinstance(v, int | float | np.integer | np.floating)
@@ -137,9 +143,7 @@ def resolve(contact: Any, a: float = 1.0) -> dict[str, float] | None:
     if contact is None or contact is False:
         return None
     given = {} if contact is True else contact
-    return ContactSpec(**{k: float(given.get(k, DEFAULTS[k] * (1.0 if k == "stiffness"
-                                                                 else a))) for k in KEYS}
-                       ).todict()
+    return ContactSpec(**{k: float(given.get(k, v)) for k, v in _defaults(a).items()}).todict()
 
 
 class Contact:

@@ -237,21 +237,14 @@ def _forward_grid(spec: SheetSpec) -> np.ndarray:
 
 
 def depends_on_x(metric: Metric) -> bool:
-    """Whether g may vary with x (False only when that is certain)."""
-    import ast
-
+    """Whether g may vary with x (False only when that is certain): the variables an
+    expression uses come from its parse in :mod:`aseleaf.metric`."""
     from .metric import DiagonalMetric, Expression, Tensor
-
-    def uses_x(text: str) -> bool:
-        return any(isinstance(n, ast.Name) and n.id == "x"
-                   for n in ast.walk(ast.parse(text.strip(), mode="eval")))
 
     if isinstance(metric, DiagonalMetric):
         return False
-    if isinstance(metric, Expression):
-        return uses_x(metric.text)
-    if isinstance(metric, Tensor):
-        return any(uses_x(t) for t in metric.texts.values())
+    if isinstance(metric, Expression | Tensor):
+        return "x" in metric.variables
     return True
 
 

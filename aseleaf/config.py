@@ -301,9 +301,9 @@ def _contact(given: Any, sheet: dict[str, Any]) -> tuple[dict[str, float] | None
 
 
 def _relax_problems(r: dict[str, Any]) -> list[str]:
-    from . import optimizers, starts
+    from . import optimizers
+    from .starts import INITIALS
 
-    INITIALS = ("current", *starts.STARTS)
     out = [f"relax.optimizer: {p}" for p in optimizers.check(r["optimizer"])]
     for key in ("fmax", "noise", "maxstep", "checkpoint_seconds"):
         v = r[key]

@@ -31,13 +31,23 @@ from .io import load
 from .optimizers import BFGS_MAX_ATOMS
 from .run import MAX_STRETCH, Run
 
-__all__ = ["OPTIMIZERS", "INITIALS", "RelaxResult", "RelaxDiverged", "relax",
+__all__ = ["OPTIMIZER_NAMES", "INITIALS", "RelaxResult", "RelaxDiverged", "relax",
            "initial_positions", "BFGS_MAX_ATOMS", "MAX_STRETCH"]
 
-#: optimizer names (:data:`aseleaf.optimizers.OPTIMIZERS`)
-OPTIMIZERS = tuple(optimizers.OPTIMIZERS)
-#: named starts: "current" (as given) and the shapes of :mod:`aseleaf.starts`
-INITIALS = ("current", *starts.STARTS)
+#: optimizer names (the keys of :data:`aseleaf.optimizers.OPTIMIZERS`)
+OPTIMIZER_NAMES = tuple(optimizers.OPTIMIZERS)
+INITIALS = starts.INITIALS
+
+
+def __getattr__(name: str):
+    if name == "OPTIMIZERS":  # a tuple of names here, a dict in aseleaf.optimizers
+        import warnings
+
+        warnings.warn("aseleaf.relax.OPTIMIZERS is deprecated: use OPTIMIZER_NAMES (names) or "
+                      "aseleaf.optimizers.OPTIMIZERS (the registry)", DeprecationWarning,
+                      stacklevel=2)
+        return OPTIMIZER_NAMES
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass

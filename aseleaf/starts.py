@@ -45,7 +45,7 @@ from .errors import InputError
 from .lattice import Lattice, SheetSpec, material_positions, row_rest_lengths
 from .metric import Metric, from_dict, y_profile
 
-__all__ = ["Start", "STARTS", "names", "positions", "problems",
+__all__ = ["Start", "STARTS", "INITIALS", "names", "positions", "problems",
            "flat", "analytic", "taper", "waves", "elastica", "refine", "taper_profile"]
 
 
@@ -467,6 +467,11 @@ STARTS: dict[str, Start] = {s.name: s for s in (
           check=_elastica_problems),
     Start("refine", refine, "strip", True, False, "a relaxed strip 1/f the size, scaled up"),
 )}
+
+
+#: what ``relax(initial=...)`` and a config's ``relax.initial`` may name (or a trajectory):
+#: "current" (the positions as given) and the shapes above
+INITIALS = ("current", *STARTS)
 
 
 def names() -> list[str]:

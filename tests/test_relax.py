@@ -152,3 +152,16 @@ def test_the_progress_bar_shows_fmax_approaching_its_target_on_a_log_scale(capsy
     assert p.bar.desc.startswith("fmax 9.00e-05  E 2  step 4/1000")
     p.close()
     assert "relax fmax 1.0e-01 → 0.0001 (log scale)" in capsys.readouterr().err
+
+
+def test_relax_optimizers_name_is_deprecated_for_optimizer_names():
+    """aseleaf.relax.OPTIMIZERS (a tuple, unlike aseleaf.optimizers.OPTIMIZERS, a dict) still
+    works for one release, with a DeprecationWarning; OPTIMIZER_NAMES is its new name."""
+    import sys
+
+    from aseleaf import optimizers
+
+    module = sys.modules["aseleaf.relax"]
+    with pytest.warns(DeprecationWarning, match="OPTIMIZER_NAMES"):
+        old = module.OPTIMIZERS
+    assert old == module.OPTIMIZER_NAMES == tuple(optimizers.OPTIMIZERS)

@@ -117,7 +117,7 @@ def render_sheet(atoms: Atoms, path_or_ax: str | Path | Axes,
     azim). ``tiles`` > 1 draws that many periods of an x-periodic strip side by
     side. ``frame`` = (origin_3, basis_33) draws the sheet in another frame,
     (p_3 − origin_3) @ basis_33 (e.g. a cylinder's axis frame,
-    :meth:`aseleaf.rim.Rim.basis_33`). With a path (.png or .pdf) a figure is made
+    :meth:`aseleaf.flower.rim.Rim.basis_33`). With a path (.png or .pdf) a figure is made
     and saved and the path returned; with a 3-D Axes the sheet is drawn into it and
     the Axes returned. ``zoom`` scales the box in its Axes (matplotlib's default
     leaves a wide margin). ``colorbar`` may be an Axes to draw the colour bar into.

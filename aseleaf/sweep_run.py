@@ -133,7 +133,8 @@ def measures(atoms, trajectories=None) -> dict[str, Any]:
     and, from the frames of ``trajectories`` (a path, or (path, first step)
     pairs of the stages in order), ``onset_ripples`` and ``onset_step``: the
     first frame whose rim has ripples and an amplitude of at least
-    :data:`aseleaf.buckle.ONSET_AMPLITUDE` a (0 and -1 if none). x-periodic strips: ``period``.
+    :data:`aseleaf.flower.buckle.ONSET_AMPLITUDE` a (0 and -1 if none). x-periodic strips:
+    ``period``.
     """
     sheet = atoms.calc.parameters["sheet"]
     if sheet["geometry"] == "cylinder":
@@ -153,12 +154,12 @@ def measures(atoms, trajectories=None) -> dict[str, Any]:
 
 def _onset(trajectories, atoms) -> dict[str, int]:
     """The first frame of the (trajectory, first step) pairs (positions on ``atoms``'s
-    lattice) with ripples (:func:`aseleaf.buckle.first_onset`); its step counted from the
+    lattice) with ripples (:func:`aseleaf.flower.buckle.first_onset`); its step counted from the
     first stage's start."""
     from ase.io.trajectory import Trajectory
 
     from . import flower
-    from .buckle import first_onset
+    from .flower.buckle import first_onset
 
     a = float(atoms.calc.parameters["sheet"].get("a", 1.0))
     probe = atoms.copy()  # keeps the material coordinates the rim is found by

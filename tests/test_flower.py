@@ -363,7 +363,27 @@ def test_buckle_resumes_from_its_stage_checkpoints(tmp_path, monkeypatch):
     ([], 1.0, None)])
 def test_first_onset_is_the_first_rippled_frame_above_the_amplitude(rows, a, want):
     """One onset rule for buckle() and the sweeps: ripples > 0 and amplitude ≥ 0.3 a."""
-    from aseleaf.buckle import first_onset
+    from aseleaf.flower.buckle import first_onset
 
     got = first_onset(iter(rows), a)
     assert (got is None) if want is None else got is rows[want]
+
+
+@pytest.mark.parametrize("name", ["buckle", "rim", "gauss_bonnet", "cylinder_grid"])
+def test_the_old_module_names_still_import_with_a_deprecation_warning(name):
+    """aseleaf.<name> moved to aseleaf.flower.<name>: for one release the old name gives the
+    same objects and a DeprecationWarning (in a fresh process, where it is imported anew)."""
+    import subprocess
+    import sys
+
+    code = (f"import warnings, importlib\n"
+            f"with warnings.catch_warnings(record=True) as w:\n"
+            f"    warnings.simplefilter('always')\n"
+            f"    old = importlib.import_module('aseleaf.{name}')\n"
+            f"new = importlib.import_module('aseleaf.flower.{name}')\n"
+            f"assert old.__all__ and all(getattr(old, n) is getattr(new, n) for n in old.__all__)\n"
+            f"print(sum(issubclass(x.category, DeprecationWarning) and 'aseleaf.flower.{name}' "
+            f"in str(x.message) for x in w))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split() == ["1"]

@@ -5,7 +5,7 @@ splays out into a plane and does not ripple. (b) √g_xx = 1/(1 + y/2), same
 R∞: bound 23.9, the rim ripples. Each panel starts on the tapered surface of
 revolution nearest its metric (:func:`aseleaf.starts.taper_profile`: rows at
 radius R∞√g_xx(y) where a unit-speed meridian allows, compressed where it does
-not) with seeded noise, and relaxes through :func:`aseleaf.buckle.buckle`
+not) with seeded noise, and relaxes through :func:`aseleaf.flower.buckle.buckle`
 (FIRE, then LBFGS; the deep stage LeafNewton to a minimum). ``quick`` keeps
 both metrics' character on nx = 96 (R∞ = 15.3): (a) k = 2π/96, bound 1; (b)
 k = 1/2, bound 7.6.
@@ -22,9 +22,9 @@ import numpy as np
 from ase import Atoms
 
 from .. import mesh, plots
-from ..buckle import buckle
-from ..gauss_bonnet import gauss_bonnet
-from ..rim import Rim, diagnose, rim_curve, rim_planarity, ripples
+from ..flower.buckle import buckle
+from ..flower.gauss_bonnet import gauss_bonnet
+from ..flower.rim import Rim, diagnose, rim_curve, rim_planarity, ripples
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -466,8 +466,8 @@ def _add_sweep(sub) -> None:
 
 def cmd_sweep(args) -> int:
     """Validate every point, then run those not done yet; exit 3 if any point failed."""
-    from .sweep import load_sweep
-    from .sweep_run import run_sweep
+    from .sweep.run import run_sweep
+    from .sweep.spec import load_sweep
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers {args.workers}: give at least 1")
@@ -487,7 +487,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_sweep_plot(args) -> int:
-    from . import plots, sweep_db
+    from . import plots
+    from .sweep import db as sweep_db
 
     db = sweep_db.connect(args.db, must_exist=True)
     table = sweep_db.aggregate(sweep_db.rows(db, args.where), args.x, args.y, args.by)

@@ -24,7 +24,7 @@ __all__ = ["load", "split_row"]
 
 def split_row(source: str | Path) -> tuple[str, str] | None:
     """(TARGET, QUERY) of a ``TARGET@QUERY`` row source; None for a file path."""
-    from .sweep_db import is_postgres
+    from .sweep.db import is_postgres
 
     text = str(source)
     target, at, query = text.rpartition("@")
@@ -43,7 +43,7 @@ def load(source: str | Path, index: int = -1) -> Atoms:
 
 def _load_row(target: str, query: str) -> Atoms:
     from .config import parse_config
-    from .sweep_db import connect
+    from .sweep.db import connect
 
     db = connect(target, must_exist=True)
     try:

@@ -398,7 +398,7 @@ def axis_label(key: str) -> tuple[str, bool]:
 
 def sweep(table: list[dict[str, Any]], out_path: str | Path, x: str, y: str,
           by: str | None = None, dpi: int = 150) -> Path:
-    """``y`` against ``x`` from :func:`aseleaf.sweep_db.aggregate`: the mean over the rows of
+    """``y`` against ``x`` from :func:`aseleaf.sweep.db.aggregate`: the mean over the rows of
     each point, bars from their smallest to their largest value, a line per value of ``by``.
     Axes are named by :func:`axis_label`, with integer ticks for a count or an x of integers.
     """

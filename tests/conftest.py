@@ -76,3 +76,29 @@ def tiny_membrane_setup():
         return ms.Setup(**{**kw, **changes})
 
     return make
+
+
+def _moved_module_warns(old: str, new: str, fragment: str) -> int:
+    """In a fresh process (where ``old`` is imported anew): import module ``old``, check that it
+    gives the very objects of ``new.__all__``, and count its DeprecationWarnings naming
+    ``fragment``."""
+    import subprocess
+    import sys
+
+    code = (f"import warnings, importlib\n"
+            f"with warnings.catch_warnings(record=True) as w:\n"
+            f"    warnings.simplefilter('always')\n"
+            f"    old = importlib.import_module({old!r})\n"
+            f"new = importlib.import_module({new!r})\n"
+            f"assert new.__all__ and all(getattr(old, n) is getattr(new, n) for n in new.__all__)\n"
+            f"print(sum(issubclass(x.category, DeprecationWarning) and {fragment!r} "
+            f"in str(x.message) for x in w))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    return int(out.split()[-1])
+
+
+@pytest.fixture
+def moved_module_warns():
+    """``moved_module_warns(old, new, fragment)``: see :func:`_moved_module_warns`."""
+    return _moved_module_warns

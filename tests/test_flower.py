@@ -370,20 +370,8 @@ def test_first_onset_is_the_first_rippled_frame_above_the_amplitude(rows, a, wan
 
 
 @pytest.mark.parametrize("name", ["buckle", "rim", "gauss_bonnet", "cylinder_grid"])
-def test_the_old_module_names_still_import_with_a_deprecation_warning(name):
+def test_the_old_module_names_still_import_with_a_deprecation_warning(name, moved_module_warns):
     """aseleaf.<name> moved to aseleaf.flower.<name>: for one release the old name gives the
-    same objects and a DeprecationWarning (in a fresh process, where it is imported anew)."""
-    import subprocess
-    import sys
-
-    code = (f"import warnings, importlib\n"
-            f"with warnings.catch_warnings(record=True) as w:\n"
-            f"    warnings.simplefilter('always')\n"
-            f"    old = importlib.import_module('aseleaf.{name}')\n"
-            f"new = importlib.import_module('aseleaf.flower.{name}')\n"
-            f"assert old.__all__ and all(getattr(old, n) is getattr(new, n) for n in old.__all__)\n"
-            f"print(sum(issubclass(x.category, DeprecationWarning) and 'aseleaf.flower.{name}' "
-            f"in str(x.message) for x in w))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.split() == ["1"]
+    same objects and one DeprecationWarning."""
+    assert moved_module_warns(f"aseleaf.{name}", f"aseleaf.flower.{name}",
+                              f"aseleaf.flower.{name}") == 1

@@ -237,7 +237,7 @@ def postgres():
 def local2():
     """One LocalCluster of 2 workers (the one ``aseleaf sweep --workers 2`` makes) for the
     tests that need a cluster but not their own; its scheduler's address."""
-    from aseleaf.sweep_run import local_cluster
+    from aseleaf.sweep.run import local_cluster
 
     with local_cluster(2) as cluster:
         yield cluster.scheduler_address
@@ -296,7 +296,7 @@ def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, l
 def test_local_workers_run_one_numba_and_one_blas_thread(local2):
     from distributed import Client
 
-    from aseleaf.sweep_run import WORKER_ENV, worker_threads
+    from aseleaf.sweep.run import WORKER_ENV, worker_threads
 
     with Client(local2) as client:
         assert list(client.nthreads().values()) == [1, 1]
@@ -365,7 +365,7 @@ def test_sweep_sent_to_a_running_scheduler(tmp_path, dask_cluster, capsys):
 
 
 def test_an_unreachable_scheduler_is_one_line(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr("aseleaf.sweep_run.SCHEDULER_TIMEOUT", "2s")
+    monkeypatch.setattr("aseleaf.sweep.run.SCHEDULER_TIMEOUT", "2s")
     path = write(tmp_path, BASE + '\n[sweep]\ngrid = { "relax.seed" = [0] }\n')
     code = main(["sweep", str(path), "--db", str(tmp_path / "r.db"), "--scheduler",
                  f"tcp://127.0.0.1:{_free_port()}", "--quiet"])
@@ -392,7 +392,7 @@ def test_a_lock_file_left_by_a_killed_client_does_not_block_the_next_run(tmp_pat
 
     from ase import Atoms
 
-    from aseleaf import sweep_db
+    from aseleaf.sweep import db as sweep_db
 
     path = tmp_path / "results.db"
     (tmp_path / "results.db.lock").write_text("")  # as the killed client left it
@@ -476,7 +476,7 @@ def test_a_killed_worker_loses_only_its_point_in_flight(tmp_path):
 def test_a_cylinder_point_measures_its_rim():
     """run_point on a 24 × 4 × 2 cylinder at bound 3: ripples, rim, bound and the onset."""
     from aseleaf.config import parse_config
-    from aseleaf.sweep_run import run_point
+    from aseleaf.sweep.point import run_point
 
     cfg = parse_config({"sheet": {"geometry": "cylinder", "nx": 24, "ny": 4, "origin": "edge"},
                         "metric": {"kind": "inverse", "k": 0.8},
@@ -531,8 +531,8 @@ grid = { "relax.seed" = [0] }
 def test_stages_run_in_order_and_a_named_one_is_recorded(tmp_path):
     """FIRE, then LBFGS ("shallow"), then a deep LBFGS stage, as examples/flower_sweep/ do:
     each from where the last ended; the row is the final state, shallow_* the named one's."""
-    from aseleaf import sweep_db
-    from aseleaf.sweep_run import run_point
+    from aseleaf.sweep import db as sweep_db
+    from aseleaf.sweep.point import run_point
 
     sw = load_sweep(write(tmp_path, STAGED))
     cfg = sw.points[0].config
@@ -627,9 +627,9 @@ def test_load_rebuilds_a_rows_sheet_and_calculator(tmp_path):
     """aseleaf.load("results.db@id=N"): the row's sheet with a live LeafCalculator, at the row's
     positions: the same energy as the row's, and it relaxes on."""
     import aseleaf
-    from aseleaf import sweep_db
     from aseleaf.calculator import LeafCalculator
-    from aseleaf.sweep_run import run_point
+    from aseleaf.sweep import db as sweep_db
+    from aseleaf.sweep.point import run_point
 
     sweep = load_sweep(write(tmp_path, BASE + '\n[sweep]\ngrid = { "metric.R" = [20.0, 30.0] }\n'))
     target = str(tmp_path / "results.db")
@@ -650,3 +650,12 @@ def test_load_rebuilds_a_rows_sheet_and_calculator(tmp_path):
     with pytest.raises(InputError, match="no such database"):
         aseleaf.load(str(tmp_path / "nope.db@id=1"))
     assert not (tmp_path / "nope.db").exists()
+
+
+@pytest.mark.parametrize("old, new", [("sweep_db", "sweep.db"), ("sweep_run", "sweep.run"),
+                                      ("sweep_run", "sweep.point")])
+def test_the_old_sweep_module_names_still_import_with_a_deprecation_warning(
+        old, new, moved_module_warns):
+    """aseleaf.sweep_db and aseleaf.sweep_run moved into the aseleaf.sweep subpackage: for
+    one release the old names give the same objects and one DeprecationWarning."""
+    assert moved_module_warns(f"aseleaf.{old}", f"aseleaf.{new}", "aseleaf.sweep.") == 1

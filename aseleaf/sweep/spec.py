@@ -27,8 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import RunConfig, parse_config, read_toml, sheet_problems
-from .errors import InputError
+from ..config import RunConfig, parse_config, read_toml, sheet_problems
+from ..errors import InputError
 
 __all__ = ["Point", "Sweep", "load_sweep", "parse_sweep", "expand", "point_hash", "column"]
 
@@ -151,7 +151,7 @@ def _point(index: int, n: int, values: dict[str, Any], base_config: dict[str, An
     """Point ``index``: the base config with ``values`` set, validated, its memory estimated
     and its metric checked on its sheet (``checked``: the problems of each sheet and metric
     checked so far)."""
-    from .memory import check as check_memory
+    from ..memory import check as check_memory
 
     data = {s: dict(t) if isinstance(t, dict) else t for s, t in base_config.items()}
     for dotted, value in values.items():

@@ -1,0 +1,173 @@
+"""The results of ``aseleaf sweep`` in ase.db: one row per point, SQLite or PostgreSQL.
+
+A row holds the relaxed Atoms with a single-point calculator (``row.energy``,
+and ``row.fmax`` from its forces: ase.db reserves the ``fmax`` key for that
+column), and key-value pairs:
+
+* ``point`` — :func:`aseleaf.sweep.point_hash` of the point's full config;
+  ``sweep`` — the sweep's name; ``status`` — "done" or "failed";
+  ``error`` — why, on a failed row;
+* ``converged``, ``steps``, ``wall_s`` (the worker's wall time for the point);
+* each swept key with its dots as underscores (``metric_R``, ``relax_seed``);
+* the measures of :func:`aseleaf.sweep.point.measures` (``ripples``,
+  ``rim_radius``, ``bound``, ... for cylinders; ``period`` for x-periodic strips);
+* for each named [[stage]] NAME, the state at its end: ``NAME_energy``,
+  ``NAME_fmax``, ``NAME_steps`` (counted from the first stage's start),
+  ``NAME_converged`` and ``NAME_`` + each measure (``shallow_ripples``).
+
+``row.data`` holds ``config`` (the full validated config), ``measures`` and,
+with stages, ``stages`` (one record a stage).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from .spec import Point, Sweep, column
+
+__all__ = ["connect", "done_points", "write_result", "rows", "aggregate", "is_postgres"]
+
+POSTGRES = ("postgresql://", "postgres://")
+
+
+def is_postgres(target: str) -> bool:
+    return str(target).startswith(POSTGRES)
+
+
+def connect(target: str | Path, must_exist: bool = False):
+    """An ase.db database for TARGET, reachable now, or an :class:`InputError` saying why.
+
+    ``must_exist``: a SQLite file that is not there is an error (for commands that read
+    one), not a new empty database.
+    """
+    from ase.db import connect as ase_connect
+
+    target = str(target)
+    if is_postgres(target):
+        try:
+            db = ase_connect(target)
+            db.count()
+        except ImportError as exc:
+            raise InputError(f"--db {target!r} needs ase-db-backends and psycopg2-binary "
+                             f"(installed with aseleaf): {exc}") from None
+        except Exception as exc:  # psycopg2.OperationalError and kin
+            raise InputError(f"cannot reach the PostgreSQL database {target!r}: "
+                             f"{' '.join(str(exc).split())}") from None
+        return db
+    path = Path(target)
+    if path.suffix != ".db":
+        raise InputError(f"--db {target!r}: give a SQLite file ending in .db (ase db and "
+                         "ase gui know it by that) or postgresql://user@host:port/dbname")
+    if not path.parent.is_dir():
+        raise InputError(f"--db {target!r}: no such folder {str(path.parent)!r}")
+    if must_exist and not path.is_file():
+        raise InputError(f"no such database: {target!r} (a sweep's --db writes one)")
+    try:
+        # SQLite's own locks, which the kernel drops with a killed process: ase.db's extra
+        # lock file (results.db.lock) outlives a client SIGKILLed mid-write, and the next
+        # run would wait for it forever (seen: a resumed sweep hung in Lock.acquire)
+        db = ase_connect(str(path), type="db", use_lock_file=False)
+        db.count()
+    except Exception as exc:
+        raise InputError(f"--db {target!r} is not a readable ase.db SQLite file: {exc}") from None
+    return db
+
+
+def done_points(db) -> set[str]:
+    """The ``point`` hashes of every row with status "done"."""
+    return {row.get("point") for row in db.select(status="done")}
+
+
+def _kv(value: Any) -> Any:
+    """A value ase.db can keep as a key-value pair (bool, int, float, str), or None."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        return bool(value)
+    if isinstance(value, int) or type(value).__name__.startswith("int"):
+        return int(value)
+    if isinstance(value, float) or type(value).__name__.startswith("float"):
+        return float(value) if math.isfinite(float(value)) else None
+    if isinstance(value, str):
+        return value
+    if value is None:
+        return None
+    return json.dumps(value, default=str)  # lists such as start.modes
+
+
+def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
+    """Write ``point``'s row from a :func:`aseleaf.sweep.point.run_point` result, replacing any
+    earlier row of the same point (a failed one being retried) in one transaction."""
+    from ase import Atoms
+
+    kvp = {"point": point.hash, "sweep": sweep.name, "status": result["status"]}
+    for dotted, value in point.values.items():
+        kvp[column(dotted)] = value
+    for key in ("converged", "steps", "wall_s"):
+        kvp[key] = result.get(key)
+    kvp.update(result.get("measures", {}))
+    for st in result.get("stages", []):
+        if st.get("name"):
+            kvp.update({f"{st['name']}_{k}": st[k] for k in ("energy", "fmax", "steps",
+                                                                "converged")})
+            kvp.update({f"{st['name']}_{k}": v for k, v in st["measures"].items()})
+    if result.get("error"):
+        kvp["error"] = result["error"][:500]
+    kvp = {k: v for k, v in ((k, _kv(v)) for k, v in kvp.items()) if v is not None}
+    data = {"config": point.config.todict(), "measures": result.get("measures", {})}
+    if result.get("stages"):
+        data["stages"] = result["stages"]
+    if result.get("error"):
+        data["error"] = result["error"]
+    atoms = result.get("atoms")
+    with db:
+        old = [row.id for row in db.select(point=point.hash)]
+        if old:
+            db.delete(old)
+        return db.write(atoms if atoms is not None else Atoms(), key_value_pairs=kvp,
+                        data=json.loads(json.dumps(data, default=str)))
+
+
+def rows(db, query: str | None = None) -> list[dict[str, Any]]:
+    """The key-value pairs (and ``energy``) of every "done" row matching an ase.db query."""
+    try:
+        found = list(db.select(query or None, status="done"))
+    except (ValueError, KeyError) as exc:
+        raise InputError(f"bad query {query!r}: {exc}; write it as ase db does, e.g. "
+                         "'sweep=flower_k,sheet_layers=2'") from None
+    out = []
+    for row in found:
+        d = dict(row.key_value_pairs)
+        if row.get("energy") is not None:
+            d["energy"] = row.energy
+        d["natoms"] = row.natoms
+        out.append(d)
+    return out
+
+
+def aggregate(table: list[dict[str, Any]], x: str, y: str, by: str | None = None
+              ) -> list[dict[str, Any]]:
+    """Mean, min, max and count of ``y`` over the rows of each (``by``, ``x``), sorted."""
+    if not table:
+        raise InputError("no finished rows to plot (status=done) in this database or query")
+    keys = set().union(*table)
+    for name, key in (("--x", x), ("--y", y), ("--by", by)):
+        if key is not None and key not in keys:
+            raise InputError(f"{name} {key!r} is not a key of these rows; keys are "
+                             f"{', '.join(sorted(keys))}")
+    groups: dict[tuple, list[float]] = {}
+    for r in table:
+        if r.get(x) is None or r.get(y) is None:
+            continue
+        groups.setdefault((r.get(by) if by else None, r[x]), []).append(float(r[y]))
+    out = [{"by": b, "x": xv, "mean": sum(v) / len(v), "min": min(v), "max": max(v),
+            "std": _std(v), "n": len(v)}
+           for (b, xv), v in groups.items()]
+    return sorted(out, key=lambda d: (str(d["by"]), d["x"]))
+
+
+def _std(v: list[float]) -> float:
+    m = sum(v) / len(v)
+    return math.sqrt(sum((a - m) ** 2 for a in v) / (len(v) - 1)) if len(v) > 1 else 0.0

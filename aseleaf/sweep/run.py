@@ -1,0 +1,169 @@
+"""Running a sweep's points on Dask (``aseleaf sweep``), each into its row of ase.db.
+
+:func:`run_sweep` skips the points already done in the database, sends the
+rest to a ``dask.distributed`` cluster — a :class:`~distributed.LocalCluster`
+of N worker processes, one thread each with Numba and BLAS held to one
+thread, or an existing cluster at ``--scheduler`` — and writes each result as
+it arrives, from the client alone, one transaction a row. A killed client
+loses only the points in flight; running the sweep again finishes the rest.
+On a worker, :func:`aseleaf.sweep.point.run_point` relaxes one config and
+measures it; a run that raises comes back as a "failed" result with its
+error, and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from . import db as sweep_db
+from .point import run_point
+from .spec import Sweep
+
+__all__ = ["worker_threads", "run_sweep", "SweepReport", "WORKER_ENV", "local_cluster"]
+
+#: the environment of a local cluster's worker processes: one thread for Numba and BLAS
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+              "MKL_NUM_THREADS": "1"}
+#: how long to wait for the scheduler at --scheduler
+SCHEDULER_TIMEOUT = "10s"
+
+
+def worker_threads() -> dict[str, Any]:
+    """What a worker runs with: its thread variables, Numba's threads, each BLAS pool's."""
+    import numba
+    from threadpoolctl import threadpool_info
+
+    return {"env": {k: os.environ.get(k) for k in WORKER_ENV},
+            "numba": numba.get_num_threads(),
+            "blas": [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]}
+
+
+@dataclass
+class SweepReport:
+    """How a sweep went: points in all, skipped as already done, done and failed now."""
+
+    total: int
+    skipped: int
+    done: int = 0
+    failed: int = 0
+    errors: list[str] = field(default_factory=list)
+    wall_s: float = 0.0
+
+
+def local_cluster(workers: int | None):
+    """A LocalCluster of ``workers`` processes (default: the cores), one thread each."""
+    import logging
+
+    import dask
+    from distributed import LocalCluster
+
+    n = workers or os.cpu_count() or 1
+    environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                            dashboard_address=":0", silence_logs=logging.ERROR,
+                            env=dict(WORKER_ENV))
+
+
+def _client(workers: int | None, scheduler: str | None):
+    from distributed import Client
+
+    from ..errors import InputError
+
+    if scheduler is None:
+        cluster = local_cluster(workers)
+        return Client(cluster), cluster
+    try:
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"cannot reach the Dask scheduler at --scheduler {scheduler!r}: "
+                         f"{exc}; start one with `dask scheduler` and workers with "
+                         "`dask worker ADDRESS --nthreads 1`") from None
+
+
+def run_sweep(sweep: Sweep, target: str, workers: int | None = None,
+              scheduler: str | None = None, progress: bool | None = None) -> SweepReport:
+    """Run every point of ``sweep`` not yet done in TARGET; see the module docstring."""
+    db = sweep_db.connect(target)
+    done = sweep_db.done_points(db)
+    todo = {}
+    for p in sweep.points:  # one run per distinct config
+        if p.hash not in done:
+            todo.setdefault(p.hash, p)
+    report = SweepReport(total=len(sweep.points), skipped=len(sweep.points) - len(todo))
+    t0 = time.perf_counter()
+    if todo:
+        client, cluster = _client(workers, scheduler)
+        try:
+            _gather(client, db, sweep, list(todo.values()), report, progress)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    report.wall_s = time.perf_counter() - t0
+    return report
+
+
+def _gather(client, db, sweep: Sweep, todo: list, report: SweepReport,
+            progress: bool | None) -> None:
+    """Submit ``todo`` and write each result as it completes, with a progress bar."""
+    from distributed import as_completed
+
+    futures = {client.submit(run_point, p.config, key=f"aseleaf-point-{p.hash}", pure=False): p
+               for p in todo}
+    bar = _Bar(report, client, progress, pending=len(futures))
+    try:
+        for fut in as_completed(futures):
+            p = futures.pop(fut)
+            try:
+                result = fut.result()
+            except Exception as exc:  # the task itself was lost, e.g. KilledWorker
+                result = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            sweep_db.write_result(db, sweep, p, result)
+            if result["status"] == "done":
+                report.done += 1
+            else:
+                report.failed += 1
+                report.errors.append(f"point {p.index + 1} ({p.label()}): {result['error']}")
+            bar.update(p, result, pending=len(futures))
+    except BaseException:
+        client.cancel(list(futures))
+        raise
+    finally:
+        bar.close()
+
+
+class _Bar:
+    """tqdm over points on a terminal (done, failed, running); a line a point otherwise."""
+
+    def __init__(self, report: SweepReport, client, enabled: bool | None, pending: int):
+        self.report, self.enabled = report, enabled is not False
+        self.threads = max(1, sum(client.nthreads().values()))
+        self.bar = None
+        if enabled is True or (enabled is None and sys.stderr.isatty()):
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=report.total, initial=report.skipped, unit="point",
+                            desc="sweep", dynamic_ncols=True)
+            self.bar.set_postfix(done=0, failed=0, running=min(pending, self.threads))
+
+    def update(self, point, result: dict[str, Any], pending: int) -> None:
+        r = self.report
+        running = min(pending, self.threads)
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(done=r.done, failed=r.failed, running=running)
+        elif self.enabled:
+            what = (f"E {result['energy']:.6g}, {result['steps']} steps"
+                    if result["status"] == "done" else result["error"])
+            print(f"sweep: {r.skipped + r.done + r.failed}/{r.total} point {point.index + 1} "
+                  f"({point.label()}) {result['status']}: {what}; running {running}",
+                  file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

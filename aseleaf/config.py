@@ -301,7 +301,7 @@ def _contact(given: Any, sheet: dict[str, Any]) -> tuple[dict[str, float] | None
 
 
 def _relax_problems(r: dict[str, Any]) -> list[str]:
-    from . import optimizers
+    from .optimize import registry as optimizers
     from .starts import INITIALS
 
     out = [f"relax.optimizer: {p}" for p in optimizers.check(r["optimizer"])]

@@ -23,28 +23,29 @@ import numpy as np
 from ase import Atoms
 
 from . import checkpoint as _checkpoint
-from . import optimizers, starts
+from . import starts
 from .calculator import LeafCalculator
 from .calculator import fmax as _fmax
 from .errors import InputError, RelaxDiverged
 from .io import load
-from .optimizers import BFGS_MAX_ATOMS
+from .optimize import registry as optimizers
+from .optimize.registry import BFGS_MAX_ATOMS
 from .run import MAX_STRETCH, Run
 
 __all__ = ["OPTIMIZER_NAMES", "INITIALS", "RelaxResult", "RelaxDiverged", "relax",
            "initial_positions", "BFGS_MAX_ATOMS", "MAX_STRETCH"]
 
-#: optimizer names (the keys of :data:`aseleaf.optimizers.OPTIMIZERS`)
+#: optimizer names (the keys of :data:`aseleaf.optimize.registry.OPTIMIZERS`)
 OPTIMIZER_NAMES = tuple(optimizers.OPTIMIZERS)
 INITIALS = starts.INITIALS
 
 
 def __getattr__(name: str):
-    if name == "OPTIMIZERS":  # a tuple of names here, a dict in aseleaf.optimizers
+    if name == "OPTIMIZERS":  # a tuple of names here, a dict in aseleaf.optimize.registry
         import warnings
 
         warnings.warn("aseleaf.relax.OPTIMIZERS is deprecated: use OPTIMIZER_NAMES (names) or "
-                      "aseleaf.optimizers.OPTIMIZERS (the registry)", DeprecationWarning,
+                      "aseleaf.optimize.registry.OPTIMIZERS (the registry)", DeprecationWarning,
                       stacklevel=2)
         return OPTIMIZER_NAMES
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -198,7 +199,7 @@ def relax(
     fmax, steps : float, int
         Stop when max |F_i| < ``fmax`` (𝒦a²) or after ``steps`` steps in all.
     optimizer : str
-        A name of :data:`aseleaf.optimizers.OPTIMIZERS` (FIRE, FIRE2, LBFGS,
+        A name of :data:`aseleaf.optimize.registry.OPTIMIZERS` (FIRE, FIRE2, LBFGS,
         PreconLBFGS, BFGS of ASE; LeafLBFGS, LBFGSB, LeafNewton of
         :mod:`aseleaf.optimize`); ``maxstep`` is passed to it when given. The
         default, LeafLBFGS, reached fmax 1e-4 in the least time on the strip,

@@ -38,7 +38,7 @@ def compile_kernels(atoms, optimizer: str, free_period: bool, relax: Callable[..
     atoms : ase.Atoms
         A sheet with its :class:`~aseleaf.calculator.LeafCalculator`.
     optimizer : str
-        A name of :data:`aseleaf.optimizers.OPTIMIZERS`.
+        A name of :data:`aseleaf.optimize.registry.OPTIMIZERS`.
     free_period : bool
         Whether the run relaxes λ too (the stress kernels).
     relax : callable

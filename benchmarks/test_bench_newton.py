@@ -80,7 +80,7 @@ def run(make, name: str, fmax: float, steps: int = 300_000, **kwargs) -> dict:
     from threadpoolctl import threadpool_limits
 
     from aseleaf.contact import overlaps
-    from aseleaf.optimizers import OPTIMIZERS
+    from aseleaf.optimize.registry import OPTIMIZERS
     from aseleaf.stability import stability
     from aseleaf.warmup import compile_kernels
 

@@ -167,7 +167,7 @@ def optimizer_step_split(at, name: str, steps: int = 30) -> tuple[float, float]:
     of the step (the optimizer's arithmetic, ASE's state checks and copies) is
     the wall time of ``run`` minus that.
     """
-    from aseleaf.optimizers import make_optimizer
+    from aseleaf.optimize.registry import make_optimizer
 
     calc, spent = at.calc, [0.0]
     inner = calc.calculate

@@ -123,7 +123,7 @@ def main(argv=None) -> int:
     p.add_argument("--fmax", type=float, default=1e-3)
     p.add_argument("--steps", type=int, default=200_000)
     p.add_argument("--optimizer", default=None,
-                   help="an optimizer of aseleaf.optimizers.OPTIMIZERS (default: relax()'s)")
+                   help="an optimizer of aseleaf.optimize.registry.OPTIMIZERS (default: relax()'s)")
     p.add_argument("--report-only", action="store_true")
     a = p.parse_args(argv)
     if a.factor < 1:

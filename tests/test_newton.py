@@ -9,7 +9,7 @@ from aseleaf.checkpoint import optimizer_state, restore_optimizer_state
 from aseleaf.cholesky import BACKENDS, Cholesky, default_backend
 from aseleaf.optimize import LeafLBFGS
 from aseleaf.optimize.newton import LeafNewton, _steihaug
-from aseleaf.optimizers import OPTIMIZERS
+from aseleaf.optimize.registry import OPTIMIZERS
 
 
 def _strip():

@@ -8,7 +8,7 @@ from ase.io import read
 import aseleaf
 from aseleaf.checkpoint import optimizer_state, restore_optimizer_state
 from aseleaf.optimize import LBFGSB, LeafLBFGS
-from aseleaf.optimizers import OPTIMIZERS, make_optimizer
+from aseleaf.optimize.registry import OPTIMIZERS, make_optimizer
 
 
 def _strip():
@@ -105,7 +105,7 @@ def _two_loop_reference(g, pairs):
 
 @pytest.mark.parametrize("k, m, head", [(1, 4, 1), (3, 4, 0), (4, 4, 2), (10, 10, 7)])
 def test_compact_direction_is_the_two_loop_direction(k, m, head):
-    from aseleaf.optimize import _combine, _history_dots, compact_weights
+    from aseleaf.optimize.lbfgs import _combine, _history_dots, compact_weights
 
     rng = np.random.default_rng(k)
     n = 3 * 517  # not a multiple of the block: the last block is partial
@@ -145,3 +145,23 @@ def test_history_precision_reaches_the_same_minimum(history):
 def test_bad_history_dtype_is_refused():
     with pytest.raises(ValueError, match="history must be 'float32' or 'float64', not 'float16'"):
         LeafLBFGS(_strip(), logfile=None, history="float16")
+
+
+def test_the_old_registry_name_still_imports_with_a_deprecation_warning(moved_module_warns):
+    """aseleaf.optimizers moved to aseleaf.optimize.registry: for one release the old name
+    gives the same objects and one DeprecationWarning."""
+    assert moved_module_warns("aseleaf.optimizers", "aseleaf.optimize.registry",
+                              "aseleaf.optimize.registry") == 1
+
+
+def test_the_registry_imports_without_numba():
+    """aseleaf.optimize loads its classes on first use, so the registry (read by config
+    checks) costs no Numba import."""
+    import subprocess
+    import sys
+
+    code = ("import sys, aseleaf.optimize.registry as r; assert 'LeafLBFGS' in r.OPTIMIZERS; "
+            "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split() == ["False"]

@@ -155,11 +155,11 @@ def test_the_progress_bar_shows_fmax_approaching_its_target_on_a_log_scale(capsy
 
 
 def test_relax_optimizers_name_is_deprecated_for_optimizer_names():
-    """aseleaf.relax.OPTIMIZERS (a tuple, unlike aseleaf.optimizers.OPTIMIZERS, a dict) still
+    """aseleaf.relax.OPTIMIZERS (a tuple, unlike aseleaf.optimize.registry.OPTIMIZERS, a dict) still
     works for one release, with a DeprecationWarning; OPTIMIZER_NAMES is its new name."""
     import sys
 
-    from aseleaf import optimizers
+    from aseleaf.optimize import registry as optimizers
 
     module = sys.modules["aseleaf.relax"]
     with pytest.warns(DeprecationWarning, match="OPTIMIZER_NAMES"):

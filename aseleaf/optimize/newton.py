@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._kernels import max_norm2
-from . import LeafLBFGS, _trial
+from .lbfgs import LeafLBFGS, _trial
 
 __all__ = ["LeafNewton", "DESCENTS"]
 

@@ -298,10 +298,11 @@ def _cellx(atoms) -> np.ndarray:
 class BondHessian:
     """The Hessian in the positions stored bond by bond: each bond's block H_b once.
 
-    Assembling it costs about 2.6 energy + forces calls on the Fig.
-    `Membrane_setup` sheet (the CSR matrix on the :class:`BondPattern`: 30
-    calls, most of it writing 51 MB), and ``h @ v`` runs over the bonds at
-    half the time of the CSR product. :meth:`tocsr` scatters it onto the
+    Assembling it costs 2.1–3.6 energy + forces calls on the Fig.
+    `Membrane_setup` sheet (the CSR matrix on the :class:`BondPattern`: 18–19
+    calls, most of it writing 51 MB), and ``h @ v`` runs over the bonds in
+    0.4–0.7 of the time of the CSR product (measured by
+    ``benchmarks/test_bench_newton.py assembly``). :meth:`tocsr` scatters it onto the
     pattern for a factorisation. The contact term's pairs, when on, are kept
     as a CSR matrix beside the bonds.
     """

@@ -231,17 +231,11 @@ class LeafNewton(LeafLBFGS):
     def _projected_direction(self, refresh: bool = False) -> None:
         """d = −(H⁺ + μI)⁻¹g₀ with the factor of the projected Hessian H⁺ at x_p, made anew
         every ``refresh`` directions (or when asked); atoms move at most ``descent_maxstep``."""
-        scale = self._stiffness()
         solver = self._projected_solver
         if refresh or self.since_p >= self.refresh or not self._kept_ready(
                 solver, self.x_p, self.g_p, self.mu_p, project=True):
             h = self._hessian_at(self.x0, self.g0, project=True, csr=True)
-            mu = self.shift
-            while True:
-                self.factorizations += 1
-                if solver.factor(h, mu * scale):
-                    break
-                mu *= 10.0
+            mu = self._factor_shifted(solver, h, self.shift, np.inf)  # H⁺ + μI: PD for μ > 0
             self.x_p[:] = self.x0
             self.g_p[:] = self.g0
             self.mu_p, self.since_p = mu, 0
@@ -254,6 +248,28 @@ class LeafNewton(LeafLBFGS):
         self.stp = min(1.0, self.descent_maxstep / longest) if longest > 0 else 1.0
         _trial(self.x0, self.d, self.stp, self.x)
         self.searching, self.nls = True, 0
+
+    def _factor_shifted(self, solver, a, mu: float, last: float) -> float | None:
+        """Factor a + μ·(2𝒦/a)·I for μ, 10μ, 100μ, … (the first always, the others up to
+        ``last``); the μ that was positive definite, or None."""
+        scale = self._stiffness()
+        while True:
+            self.factorizations += 1
+            if solver.factor(a, mu * scale):
+                return mu
+            mu *= 10.0
+            if mu > last:
+                return None
+
+    def _refactor(self, a, mu: float, last: float) -> bool:
+        """:meth:`_factor_shifted` into the kept factor, made at x₀; False when none."""
+        mu = self._factor_shifted(self._solver, a, mu, last)
+        if mu is None:
+            return False
+        self.x_f[:] = self.x0
+        self.g_f[:] = self.g0
+        self.mu_f, self.stale = mu, False
+        return True
 
     def _kept_ready(self, solver, x: np.ndarray, g: np.ndarray, mu: float,
                     project: bool) -> bool:
@@ -302,17 +318,9 @@ class LeafNewton(LeafLBFGS):
         if d is None:
             if self.phase == 0:  # a try: one factorisation tells whether H is near PD
                 mu = max(mu, self.try_shift)
-            a = self._csr(h)
-            while True:
-                self.factorizations += 1
-                if self._solver.factor(a, mu * scale):
-                    break
-                mu *= 10.0
-                if mu > self.max_shift or self.phase == 0:
-                    return self._leave_newton()
-            self.x_f[:] = self.x0
-            self.g_f[:] = self.g0
-            self.mu_f, self.stale = mu, False
+            if not self._refactor(self._csr(h), mu, mu if self.phase == 0 else self.max_shift):
+                return self._leave_newton()
+            mu = self.mu_f
             d = -self._solver.solve(self.g0)
         dg = float(d @ self.g0)
         if not dg < 0:
@@ -333,24 +341,14 @@ class LeafNewton(LeafLBFGS):
         |d|_M ≤ Δ; a direction of negative curvature is followed to the boundary. The
         factor is made anew (μ ≥ ``try_shift``) when entering, when CG ran out of
         ``cg_maxiter`` iterations or needed more than half of them, and on ``fresh``."""
-        scale = self._stiffness()
         entering = self.phase == 0
         kept = not (entering or fresh or self.stale) and self._kept_ready(
             self._solver, self.x_f, self.g_f, self.mu_f, project=False)  # before h: one buffer
         h = self._hessian_at(self.x0, self.g0)
         if not kept:  # the smallest μ ≥ try_shift, from a tenth of the last, that factors
-            a = self._csr(h)
             mu = self.try_shift if entering else max(self.mu_f / 10.0, self.try_shift)
-            while True:
-                self.factorizations += 1
-                if self._solver.factor(a, mu * scale):
-                    break
-                mu *= 10.0
-                if mu > self.max_shift:
-                    return self._leave_newton()
-            self.x_f[:] = self.x0
-            self.g_f[:] = self.g0
-            self.mu_f, self.stale = mu, False
+            if not self._refactor(self._csr(h), mu, self.max_shift):
+                return self._leave_newton()
         if entering:  # Δ: the Newton step on M, cut to maxstep, measured in M's norm
             d0 = -self._solver.solve(self.g0)
             longest = float(np.sqrt(max_norm2(d0)))

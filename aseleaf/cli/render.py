@@ -35,8 +35,7 @@ def run(args) -> int:
         raise InputError(f"--tiles and --dpi must be ≥ 1 and --zoom > 0, got {args.tiles}, "
                          f"{args.dpi}, {args.zoom}")
     atoms = load(args.traj, args.frame)
-    if args.tiles > 1 and not (atoms.pbc[0] and atoms.calc.lattice.spec.geometry == "strip"):
-        raise InputError(f"--tiles {args.tiles} needs an x-periodic strip")
+    # render_sheet refuses --tiles > 1 on a sheet that is not an x-periodic strip
     print(plots.render_sheet(atoms, out, color_by=args.color_by, elev=args.elev,
                              azim=args.azim, tiles=args.tiles, zoom=args.zoom,
                              title=args.title, dpi=args.dpi))

@@ -4,7 +4,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from aseleaf.cli import EXIT_NOT_CONVERGED, main
@@ -329,18 +328,6 @@ def test_render_draws_any_frame_and_refuses_bad_options_before_drawing(tmp_path,
         assert why in capsys.readouterr().err
     assert main(["render", str(tmp_path / "nope.traj")]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == before
-
-
-def test_overlaps_colouring_marks_the_counted_atoms():
-    import aseleaf
-    from aseleaf.contact import overlapping, overlaps
-    from aseleaf.mesh import atom_values
-
-    leaf = aseleaf.strip(600, 60, "0.7*exp(-y/12) + 0.3*exp(-y/36)", period=49.0,
-                         origin="edge", start="waves", modes=[(6, 0.7, 12.0), (2, 0.3, 36.0)])
-    mask = overlapping(leaf)
-    assert mask.dtype == bool and mask.sum() == overlaps(leaf) == 4554  # README's count
-    assert np.array_equal(atom_values(leaf, "overlaps"), mask.astype(float))
 
 
 BIG = SMALL.replace("nx = 16", "nx = 200").replace("ny = 4", "ny = 40").replace(

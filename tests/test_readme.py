@@ -4,6 +4,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import aseleaf
@@ -36,11 +37,20 @@ def test_the_first_snippet_ends_in_the_band_readme_quotes(tmp_path, monkeypatch)
 
 
 def test_the_contact_snippets_overlap_count():
+    """README's count, and the per-atom mask that ``aseleaf render --color-by overlaps``
+    draws (:func:`aseleaf.contact.overlapping`) marks exactly the atoms counted."""
+    from aseleaf.contact import overlapping, overlaps
+    from aseleaf.mesh import atom_values
+
     code = _block("aseleaf.contact.overlaps(leaf)")
     quoted = int(re.search(r"overlaps\(leaf\)\s+# ([\d,]+)", code).group(1).replace(",", ""))
     scope = {"aseleaf": aseleaf, "math": math}
     exec(compile(code.splitlines()[0] + "\n" + code.splitlines()[1], "README", "exec"), scope)
-    assert aseleaf.contact.overlaps(scope["leaf"]) == quoted == 4554
+    leaf = scope["leaf"]
+    assert aseleaf.contact.overlaps(leaf) == quoted == 4554
+    mask = overlapping(leaf)
+    assert mask.dtype == bool and mask.sum() == overlaps(leaf) == 4554  # README's count
+    assert np.array_equal(atom_values(leaf, "overlaps"), mask.astype(float))
 
 
 def test_the_starts_snippet_lists_the_starts_it_says():

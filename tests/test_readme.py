@@ -36,6 +36,7 @@ def test_the_first_snippet_ends_in_the_band_readme_quotes(tmp_path, monkeypatch)
     assert len(scope["atoms"]) == 4800 and scope["atoms"].calc is not None  # load() rebuilt
 
 
+@pytest.mark.slow  # builds README's 72,000-atom leaf (3 s)
 def test_the_contact_snippets_overlap_count():
     """README's count, and the per-atom mask that ``aseleaf render --color-by overlaps``
     draws (:func:`aseleaf.contact.overlapping`) marks exactly the atoms counted."""
@@ -53,6 +54,7 @@ def test_the_contact_snippets_overlap_count():
     assert np.array_equal(atom_values(leaf, "overlaps"), mask.astype(float))
 
 
+@pytest.mark.slow  # builds README's 72,000-atom leaf (3 s)
 def test_the_starts_snippet_lists_the_starts_it_says():
     code = _block("aseleaf.starts.applicable(")
     scope = {"aseleaf": aseleaf}

@@ -36,6 +36,7 @@ __all__ = [
     "DiagonalMetric",
     "Linear",
     "Exponentials",
+    "EdgeStretch",
     "Inverse",
     "Table",
     "Expression",
@@ -439,6 +440,40 @@ class Exponentials(DiagonalMetric):
         return {"kind": self.kind, "terms": [list(t) for t in self.terms], "offset": self.offset}
 
 
+class EdgeStretch(Exponentials):
+    r"""An edge stretched by s, relaxing to rest over ℓ: √g_xx = 1 + (s − 1)e^(−y/ℓ), g_yy = 1.
+
+    The one-term family of edge metrics of ``examples/edge_scaling`` (with
+    ``origin="edge"``: the edge at y = 0 is s times its rest length, the far side
+    at rest); Eq. `wavelength` gives its edge a wavelength 4πℓ/s.
+
+    Parameters
+    ----------
+    s : float
+        Edge stretch, √g_xx(0); positive.
+    ell : float
+        Decay length ℓ; positive.
+
+    Raises
+    ------
+    MetricError
+        If ``s`` or ``ell`` is not a positive finite number.
+    """
+
+    kind = "edge"
+
+    def __init__(self, s: float, ell: float):
+        for name, v in (("s", s), ("ell", ell)):
+            if not (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                    and v > 0):
+                raise MetricError(f"{name} must be a positive number, got {v!r}")
+        super().__init__([(float(s) - 1.0, float(ell))], offset=1.0)
+        self.s, self.ell = float(s), float(ell)
+
+    def todict(self):
+        return {"kind": self.kind, "s": self.s, "ell": self.ell}
+
+
 class Inverse(DiagonalMetric):
     r"""The metric of Fig. `trumpet`, √g_xx = 1/(1 + k y), g_yy = 1.
 
@@ -662,7 +697,8 @@ class Tensor(Metric):
 
 
 _KINDS: dict[str, type[Metric]] = {
-    cls.kind: cls for cls in (Linear, Exponentials, Inverse, Table, Expression, Tensor)
+    cls.kind: cls for cls in (Linear, Exponentials, EdgeStretch, Inverse, Table, Expression,
+                              Tensor)
 }
 
 

@@ -55,6 +55,19 @@ def test_table_interpolates_smoothly_and_refuses_extrapolation():
         t.check(np.zeros(1), np.array([11.0]))
 
 
+def test_edge_stretch_is_one_exponential_term_over_rest():
+    m = M.from_dict({"kind": "edge", "s": 3.0, "ell": 8.0})
+    y = np.linspace(0, 40, 9)
+    np.testing.assert_allclose(m.sqrt_gxx(y), 1 + 2.0 * np.exp(-y / 8.0), rtol=1e-15)
+    np.testing.assert_allclose(m.dsqrt_gxx(y), -2.0 / 8.0 * np.exp(-y / 8.0), rtol=1e-15)
+    assert m.todict() == {"kind": "edge", "s": 3.0, "ell": 8.0} and m.sqrt_gxx(0.0) == 3.0
+    for bad, words in [({"s": 0.0, "ell": 8.0}, "s must be a positive number, got 0.0"),
+                       ({"s": 2.0, "ell": float("inf")}, "ell must be a positive number"),
+                       ({"s": 2.0}, "ell")]:
+        with pytest.raises(InputError, match=words):
+            M.from_dict({"kind": "edge", **bad})
+
+
 def test_table_from_file(tmp_path):
     f = tmp_path / "g.csv"
     f.write_text("# y, sqrt_gxx\n0, 1.0\n1, 0.9\n2, 0.85\n3, 0.82\n")
@@ -69,7 +82,8 @@ def test_table_from_file(tmp_path):
 
 
 @pytest.mark.parametrize("m", [M.Linear(1.3, 40.0), M.Exponentials([(0.7, 12), (0.3, 36)], 0.1),
-                               M.Inverse(0.25), M.Table([0, 1, 2], [1, 0.9, 0.8]),
+                               M.EdgeStretch(2.5, 8.0), M.Inverse(0.25),
+                               M.Table([0, 1, 2], [1, 0.9, 0.8]),
                                M.parse("1 + 0.1*sin(2*pi*x/50)*y"),
                                M.Tensor("1 + y*y/100", "0.1*cos(x)", "1.2")])
 def test_todict_round_trip(m):

@@ -491,6 +491,63 @@ def test_a_cylinder_point_measures_its_rim():
     assert r["atoms"].get_potential_energy() == pytest.approx(r["energy"])
 
 
+EDGE = {"sheet": {"geometry": "strip", "nx": 32, "ny": 8, "origin": "edge", "period": 32.2},
+        "metric": {"kind": "edge", "s": 1.5, "ell": 2.0},
+        "relax": {"fmax": 1e-4, "steps": 3000, "initial": "waves"},
+        "start": {"modes": [[2, 1.0, 2.0]]}}
+
+
+def test_an_edge_strip_point_records_its_waves_energy_split_and_stability():
+    """run_point(stability=True) on a 32 × 8 × 2 strip with an edge stretched 1.5-fold:
+    the waves at its edge, the four parts of its energy, λ_min and no overlaps."""
+    from aseleaf.config import parse_config
+    from aseleaf.sweep.point import run_point
+
+    r = run_point(parse_config(EDGE), stability=True)
+    assert r["status"] == "done", r.get("error")
+    m = r["measures"]
+    assert r["converged"] and m["edge_mode"] == 2 and m["edge_wavelength"] == pytest.approx(16.1)
+    assert m["edge_amplitude"] > 1.0 and m["n_generations"] >= 1 and m["generations"][0] == 2
+    split = sum(m[f"E_{k}"] for k in ("stretching", "bending", "remainder", "interlayer"))
+    assert split == pytest.approx(r["energy"], rel=1e-10) and m["E_remainder"] == 0.0
+    # this small sheet's waves end on a saddle (λ_min = -1.3e-3 K/a): flagged, not hidden
+    assert m["lambda_min"] < -2e-6 and m["minimum"] is False and m["overlaps"] == 0
+    assert m["thickness"] == pytest.approx((2 / 3) ** 0.5)
+
+
+def test_a_point_resumes_from_the_checkpoints_in_its_folder(tmp_path):
+    """A point stopped after 40 steps (its folder kept) goes on from step 40, step for step:
+    the same end as the point run at once; run again, it ends at once."""
+    from aseleaf.config import parse_config
+    from aseleaf.sweep.point import run_point
+
+    whole = run_point(parse_config(EDGE), folder=tmp_path / "whole")
+    short = parse_config({**EDGE, "relax": {**EDGE["relax"], "steps": 40}})
+    assert run_point(short, folder=tmp_path / "p")["steps"] == 40
+    resumed = run_point(parse_config(EDGE), folder=tmp_path / "p")
+    assert resumed["steps"] == whole["steps"] > 40
+    assert resumed["energy"] == pytest.approx(whole["energy"], rel=1e-12)
+    again = run_point(parse_config(EDGE), folder=tmp_path / "p")
+    assert again["steps"] == whole["steps"] and again["energy"] == resumed["energy"]
+
+
+def test_sweep_stability_must_be_a_bool(tmp_path):
+    assert load_sweep(write(tmp_path, BASE + '[sweep]\nstability = true\n'
+                                      'grid = { "relax.seed" = [0] }\n')).stability is True
+    assert load_sweep(write(tmp_path, SWEEP)).stability is False
+    with pytest.raises(InputError, match="sweep.stability = 'yes' should be true or false"):
+        load_sweep(write(tmp_path, BASE + '[sweep]\nstability = "yes"\n'
+                                          'grid = { "relax.seed" = [0] }\n'))
+
+
+def test_the_checkpoints_of_a_sqlite_sweep_sit_next_to_its_database(tmp_path):
+    from aseleaf.sweep.run import checkpoint_folder
+
+    assert checkpoint_folder(str(tmp_path / "r.db")) == tmp_path / "r.points"
+    assert checkpoint_folder("postgresql://u@h:5432/d") is None
+    assert checkpoint_folder(str(tmp_path / "r.db"), scheduler="tcp://h:1") is None
+
+
 # --- stages ---------------------------------------------------------------------------------
 
 STAGED = """\
@@ -581,6 +638,20 @@ def test_the_example_sweep_files_are_valid():
     counts = {p.stem: len(load_sweep(p).points)
               for p in [root / "long_strips.toml", *sorted((root / "flower_sweep").glob("*.toml"))]}
     assert counts == {"long_strips": 6, "R": 15, "k": 27, "layers": 15, "ny": 9, "quick": 6}
+    edge = {p.stem: load_sweep(p) for p in sorted((root / "edge_scaling").glob("*.toml"))}
+    assert {k: len(v.points) for k, v in edge.items()} == {"edge_ell": 20, "edge_s": 30,
+                                                           "edge_t": 40}
+    assert all(v.stability for v in edge.values())
+    import importlib.util  # the files are what their generator writes today
+
+    spec = importlib.util.spec_from_file_location("make_sweeps",
+                                                  root / "edge_scaling" / "make_sweeps.py")
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    for name, sweep in edge.items():
+        cols = gen.points(gen.SWEEPS[name])
+        assert [p.values for p in sweep.points] == [dict(zip(cols, v, strict=True))
+                                                    for v in zip(*cols.values(), strict=True)]
     long = load_sweep(root / "long_strips.toml")
     assert {p.config.relax["initial"] for p in long.points} == {"elastica"}
     assert all(p.config.start == {"waves": 1} for p in long.points)

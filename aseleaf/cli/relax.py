@@ -138,55 +138,34 @@ def _new_config(args, paths: dict[str, Path]):
 
 
 def _run_relax(cfg, atoms, paths: dict[str, Path], args) -> tuple[dict, int]:
-    """Relax ``atoms`` as ``cfg`` says, [relax] then each [[stage]]; (summary, exit code).
-
-    Stage k ≥ 1 writes ``leaf.stageK.traj`` and ``checkpoint.stageK.npz``; on
-    ``--resume`` a finished stage resumes to its end at once and the stopped
-    one continues step for step. The summary is the last stage's, with
-    ``stage`` its number and, with stages, ``stages`` one record a stage.
+    """Relax ``atoms`` as ``cfg`` says, [relax] then each [[stage]] (:func:`aseleaf.stages.
+    run_stages`, into the run folder); (summary, exit code). The summary is the last
+    stage's, with ``stage`` its number and, with stages, ``stages`` one record a stage.
     """
     from ..errors import RelaxDiverged
-    from ..relax import relax
+    from ..stages import run_stages
 
-    r, out, done = cfg.relax, paths["leaf.traj"].parent, []
-    meta = {"config": _without_steps(cfg.todict())}
-    for k, st in enumerate([r, *cfg.stages]):
-        traj, ckpt = ((paths["leaf.traj"], paths["checkpoint.npz"]) if k == 0 else
-                      (out / f"leaf.stage{k}.traj", out / f"checkpoint.stage{k}.npz"))
-        start = ({"initial": r["initial"], "seed": r["seed"], "noise": r["noise"],
-                  "start_options": cfg.start} if k == 0 else {"initial": "current"})
-        try:
-            result = relax(atoms, fmax=st["fmax"], steps=st["steps"], optimizer=st["optimizer"],
-                           trajectory=traj, logfile=None if args.quiet else paths["relax.log"],
-                           free_period=r["free_period"], maxstep=st["maxstep"],
-                           traj_interval=st["traj_interval"],
-                           progress=False if args.quiet else None, checkpoint=ckpt,
-                           checkpoint_interval=r["checkpoint_interval"],
-                           checkpoint_seconds=r["checkpoint_seconds"],
-                           resume=bool(args.resume) and (k == 0 or ckpt.exists()),
-                           meta=meta if k == 0 else {**meta, "stage": k}, **start)
-        except RelaxDiverged as exc:
-            print(f"aseleaf: {exc}", file=sys.stderr)
-            return {"energy": float(atoms.get_potential_energy()), "converged": False,
-                    "diverged": str(exc), "steps": int(atoms.info.get("step", 0)),
-                    **({"stage": k, "stages": done} if cfg.stages else {})}, EXIT_DIVERGED
-        done.append({"stage": k, "name": st.get("name"), **result.todict()})
-        if result.interrupted:
-            break
+    try:
+        run = run_stages(atoms, cfg, paths["leaf.traj"].parent, resume=bool(args.resume),
+                         logfile=None if args.quiet else paths["relax.log"],
+                         progress=False if args.quiet else None)
+    except RelaxDiverged as exc:
+        print(f"aseleaf: {exc}", file=sys.stderr)
+        return {"energy": float(atoms.get_potential_energy()), "converged": False,
+                "diverged": str(exc), "steps": int(atoms.info.get("step", 0)),
+                **({"stage": exc.stage, "stages": exc.stages} if cfg.stages else {})
+                }, EXIT_DIVERGED
+    result = run.result
     code = (EXIT_INTERRUPTED if result.interrupted else 0 if result.converged
             else EXIT_NOT_CONVERGED)
     summary = result.todict()
     if cfg.stages:
-        summary.update(stage=len(done) - 1, stages=done)
+        summary.update(stage=len(run.stages) - 1, stages=run.stages)
     return summary, code
-
-
-def _without_steps(cfg: dict) -> dict:
-    relax = {k: v for k, v in cfg["relax"].items() if k != "steps"}
-    return {**cfg, "relax": relax}
 
 
 def _config_changes(saved: dict, now: dict):
     from ..relax import diff
+    from ..stages import without_steps
 
-    yield from diff(_without_steps(saved), _without_steps(now))
+    yield from diff(without_steps(saved), without_steps(now))

@@ -19,6 +19,10 @@ def add_arguments(parser) -> None:
                         help="local worker processes (default: the number of cores)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="an existing Dask cluster, e.g. tcp://127.0.0.1:8786")
+    parser.add_argument("--checkpoints", metavar="DIR", default=None,
+                        help="where the points in flight checkpoint, so that a stopped sweep "
+                             "resumes them (default: next to a SQLite --db, results.db -> "
+                             "results.points/; none for PostgreSQL or --scheduler)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or lines")
     parser.add_argument("--force", action="store_true",
                         help="run even a point whose memory estimate exceeds the memory available")
@@ -38,7 +42,8 @@ def run(args) -> int:
     print(f"aseleaf sweep {sweep.name}: {len(sweep.points)} points over "
           f"{', '.join(sweep.keys)} -> {args.db}", file=sys.stderr, flush=True)
     report = run_sweep(sweep, args.db, workers=args.workers, scheduler=args.scheduler,
-                       progress=False if args.quiet else None)
+                       progress=False if args.quiet else None,
+                       checkpoints=args.checkpoints or True)
     for line in report.errors:
         print(f"aseleaf: failed: {line}", file=sys.stderr)
     print(f"{sweep.name}: {report.total} points, {report.skipped} already done, "

@@ -97,6 +97,12 @@ def _kv(value: Any) -> Any:
     return json.dumps(value, default=str)  # lists such as start.modes
 
 
+def _flat(measures: dict[str, Any]) -> dict[str, Any]:
+    """The measures a row keeps as key-value pairs: tables (lists of dicts) stay in its data."""
+    return {k: v for k, v in measures.items()
+            if not (isinstance(v, list) and v and isinstance(v[0], dict))}
+
+
 def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
     """Write ``point``'s row from a :func:`aseleaf.sweep.point.run_point` result, replacing any
     earlier row of the same point (a failed one being retried) in one transaction."""
@@ -107,12 +113,12 @@ def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
         kvp[column(dotted)] = value
     for key in ("converged", "steps", "wall_s"):
         kvp[key] = result.get(key)
-    kvp.update(result.get("measures", {}))
+    kvp.update(_flat(result.get("measures", {})))
     for st in result.get("stages", []):
         if st.get("name"):
             kvp.update({f"{st['name']}_{k}": st[k] for k in ("energy", "fmax", "steps",
                                                                 "converged")})
-            kvp.update({f"{st['name']}_{k}": v for k, v in st["measures"].items()})
+            kvp.update({f"{st['name']}_{k}": v for k, v in _flat(st["measures"]).items()})
     if result.get("error"):
         kvp["error"] = result["error"][:500]
     kvp = {k: v for k, v in ((k, _kv(v)) for k, v in kvp.items()) if v is not None}

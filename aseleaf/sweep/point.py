@@ -8,6 +8,7 @@ with its error, and the sweep goes on.
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 import traceback
@@ -26,15 +27,20 @@ def _one_thread() -> None:
     numba.set_num_threads(1)
 
 
-def run_point(config: RunConfig) -> dict[str, Any]:
+def run_point(config: RunConfig, stability: bool = False,
+              folder: str | Path | None = None) -> dict[str, Any]:
     """Relax one point's config and measure it: a dict for :func:`aseleaf.sweep.db.write_result`.
 
-    [relax] first, then each [[stage]] of the config from where the last ended;
-    ``energy``, ``fmax``, ``converged`` and the measures are the final state's,
-    ``steps`` the sum over the stages, and with stages, ``stages`` one record a
-    stage (a named one with the measures at its end). Never raises for a failed
-    run: ``status`` is then "failed" and ``error`` the exception's type,
-    message and last frame.
+    [relax] first, then each [[stage]] of the config from where the last ended
+    (:func:`aseleaf.stages.run_stages`); ``energy``, ``fmax``, ``converged`` and the
+    measures are the final state's, ``steps`` the sum over the stages, and with
+    stages, ``stages`` one record a stage (a named one with the measures at its
+    end). With ``stability``, the measures hold ``lambda_min``, the lowest non-rigid
+    eigenvalue of the Hessian (𝒦/a), and ``minimum`` (False: a saddle)
+    (:func:`aseleaf.stability.stability`). ``folder``: where the stages' trajectories
+    and checkpoints go, resumed from if a stopped sweep left them there (default: a
+    temporary folder). Never raises for a failed run: ``status`` is then "failed"
+    and ``error`` the exception's type, message and last frame.
     """
     from ..errors import RelaxDiverged
 
@@ -42,47 +48,55 @@ def run_point(config: RunConfig) -> dict[str, Any]:
     t0, atoms = time.perf_counter(), None
     try:
         atoms = config.build()
-        with tempfile.TemporaryDirectory(prefix="aseleaf-point-") as tmp:
-            res, stages, frames = _relax_stages(atoms, config, Path(tmp))
-            found = measures(atoms, frames)
+        with _folder(folder) as where:
+            run = _relax_stages(atoms, config, where, resume=folder is not None)
+            found = measures(atoms, run.frames, stability=stability)
     except Exception as exc:
         where = traceback.extract_tb(exc.__traceback__)[-1]
         kind = "diverged" if isinstance(exc, RelaxDiverged) else type(exc).__name__
         return {"status": "failed", "error": f"{kind}: {exc} ({Path(where.filename).name}:"
                 f"{where.lineno})", "atoms": _snapshot(atoms, with_results=False),
                 "wall_s": time.perf_counter() - t0}
+    res = run.result
     out = {"status": "done", "atoms": _snapshot(atoms), "converged": bool(res.converged),
-           "fmax": res.fmax, "steps": stages[-1]["steps"], "energy": res.energy,
+           "fmax": res.fmax, "steps": run.steps, "energy": res.energy,
            "wall_s": time.perf_counter() - t0, "measures": found}
     if config.stages:
-        out["stages"] = stages
+        out["stages"] = [_record(st) for st in run.stages]
     return out
 
 
-def _relax_stages(atoms, config: RunConfig, folder: Path):
-    """Stage 0 ([relax]) from its start, then every [[stage]] from the current positions:
-    (last RelaxResult, one record a stage, [(trajectory, first step)] of all frames)."""
-    from ..relax import relax
+@contextlib.contextmanager
+def _folder(folder: str | Path | None):
+    """``folder`` (created), or a temporary folder removed afterwards."""
+    if folder is None:
+        with tempfile.TemporaryDirectory(prefix="aseleaf-point-") as tmp:
+            yield Path(tmp)
+    else:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        yield Path(folder)
 
-    r = config.relax
-    common = {"free_period": r["free_period"], "progress": False, "handle_signals": False}
-    frames, records, total, res = [], [], 0, None
-    for k, st in enumerate([{**r, "name": None}, *config.stages]):
-        traj = folder / f"stage{k}.traj"
-        start = ({"initial": r["initial"], "seed": r["seed"], "noise": r["noise"],
-                  "start_options": config.start} if k == 0 else {"initial": "current"})
-        res = relax(atoms, fmax=st["fmax"], steps=st["steps"], optimizer=st["optimizer"],
-                    trajectory=traj, maxstep=st["maxstep"], traj_interval=st["traj_interval"],
-                    **start, **common)
-        frames.append((traj, total))
-        total += res.steps
-        rec = {"stage": k, "name": st.get("name"), "optimizer": st["optimizer"],
-               "target_fmax": st["fmax"], "energy": res.energy, "fmax": res.fmax,
-               "converged": bool(res.converged), "stage_steps": res.steps, "steps": total}
-        if st.get("name"):
-            rec["measures"] = measures(atoms)
-        records.append(rec)
-    return res, records, frames
+
+def _relax_stages(atoms, config: RunConfig, folder: Path, resume: bool):
+    """Every stage of ``config`` into ``folder``, without progress or signal handlers (a
+    worker's), the measures of a named stage in its record."""
+    from ..stages import run_stages
+
+    def named(at, rec):
+        if rec["name"]:
+            rec["measures"] = measures(at)
+
+    return run_stages(atoms, config, folder, resume=resume, progress=False,
+                      handle_signals=False, on_stage=named)
+
+
+#: the keys of a stage's record in a sweep row's data
+RECORD_KEYS = ("stage", "name", "optimizer", "target_fmax", "energy", "fmax", "converged",
+               "stage_steps", "steps", "measures")
+
+
+def _record(stage: dict[str, Any]) -> dict[str, Any]:
+    return {k: stage[k] for k in RECORD_KEYS if k in stage}
 
 
 def _snapshot(atoms, with_results: bool = True):
@@ -98,8 +112,8 @@ def _snapshot(atoms, with_results: bool = True):
     return out
 
 
-def measures(atoms, trajectories=None) -> dict[str, Any]:
-    """What a relaxed sheet's geometry has: the rim of a cylinder, the period of a strip.
+def measures(atoms, trajectories=None, stability: bool = False) -> dict[str, Any]:
+    """What a relaxed sheet's geometry has: the rim of a cylinder, the waves of a strip.
 
     Cylinders: ``bound`` (Eq. `G-B6` at y = 0), ``ripples``, ``dominant_mode``,
     ``amplitude``, ``rim_radius``, ``height_ptp`` (:func:`aseleaf.flower.diagnose`)
@@ -107,9 +121,15 @@ def measures(atoms, trajectories=None) -> dict[str, Any]:
     pairs of the stages in order), ``onset_ripples`` and ``onset_step``: the
     first frame whose rim has ripples and an amplitude of at least
     :data:`aseleaf.flower.buckle.ONSET_AMPLITUDE` a (0 and -1 if none). x-periodic strips:
-    ``period``.
+    ``period``, ``overlaps`` (:func:`aseleaf.contact.overlaps`), the energy split
+    ``E_stretching``, ``E_bending``, ``E_remainder``, ``E_interlayer``
+    (:func:`aseleaf.plate.energy_split`), ``thickness`` (:func:`aseleaf.plate.thickness`)
+    and, with the edge at y = 0 (``origin="edge"``), the waves of
+    :func:`aseleaf.generations.edge_waves`. ``stability``: ``lambda_min`` and
+    ``minimum`` of :func:`aseleaf.stability.stability`.
     """
     sheet = atoms.calc.parameters["sheet"]
+    out: dict[str, Any] = {}
     if sheet["geometry"] == "cylinder":
         from .. import flower
 
@@ -121,8 +141,24 @@ def measures(atoms, trajectories=None) -> dict[str, Any]:
             if isinstance(trajectories, str | Path):
                 trajectories = [(trajectories, 0)]
             out.update(_onset(trajectories, atoms))
-        return out
-    return {"period": float(atoms.cell[0, 0])} if atoms.pbc[0] else {}
+    elif atoms.pbc[0]:
+        from ..contact import overlaps
+        from ..plate import energy_split, thickness
+
+        out = {"period": float(atoms.cell[0, 0]), "overlaps": overlaps(atoms),
+               "thickness": thickness(int(sheet.get("layers", 2)), float(sheet.get("a", 1.0)))}
+        split = energy_split(atoms)
+        out.update({f"E_{k}": v for k, v in split.items() if k != "total"})
+        if sheet.get("origin") == "edge":
+            from ..generations import edge_waves
+
+            out.update(edge_waves(atoms))
+    if stability:
+        from ..stability import stability as lowest_modes
+
+        st = lowest_modes(atoms, k=1)
+        out.update(lambda_min=st.lowest, minimum=st.minimum)
+    return out
 
 
 def _onset(trajectories, atoms) -> dict[str, int]:

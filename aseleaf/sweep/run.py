@@ -5,7 +5,9 @@ rest to a ``dask.distributed`` cluster — a :class:`~distributed.LocalCluster`
 of N worker processes, one thread each with Numba and BLAS held to one
 thread, or an existing cluster at ``--scheduler`` — and writes each result as
 it arrives, from the client alone, one transaction a row. A killed client
-loses only the points in flight; running the sweep again finishes the rest.
+loses nothing: each point in flight checkpoints into its own folder
+(:func:`checkpoint_folder`), and running the sweep again resumes those points
+from their checkpoints and runs the rest.
 On a worker, :func:`aseleaf.sweep.point.run_point` relaxes one config and
 measures it; a run that raises comes back as a "failed" result with its
 error, and the sweep goes on.
@@ -17,13 +19,15 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from . import db as sweep_db
 from .point import run_point
 from .spec import Sweep
 
-__all__ = ["worker_threads", "run_sweep", "SweepReport", "WORKER_ENV", "local_cluster"]
+__all__ = ["worker_threads", "run_sweep", "SweepReport", "WORKER_ENV", "local_cluster",
+           "checkpoint_folder"]
 
 #: the environment of a local cluster's worker processes: one thread for Numba and BLAS
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
@@ -85,9 +89,27 @@ def _client(workers: int | None, scheduler: str | None):
                          "`dask worker ADDRESS --nthreads 1`") from None
 
 
+def checkpoint_folder(target: str, scheduler: str | None = None) -> Path | None:
+    """Where the points in flight keep their checkpoints by default: next to a SQLite
+    TARGET, ``results.db`` -> ``results.points/``; none for PostgreSQL or a --scheduler
+    (whose workers may not see this machine's files)."""
+    if scheduler is not None or sweep_db.is_postgres(str(target)):
+        return None
+    return Path(target).with_suffix(".points")
+
+
 def run_sweep(sweep: Sweep, target: str, workers: int | None = None,
-              scheduler: str | None = None, progress: bool | None = None) -> SweepReport:
-    """Run every point of ``sweep`` not yet done in TARGET; see the module docstring."""
+              scheduler: str | None = None, progress: bool | None = None,
+              checkpoints: str | Path | None | bool = True) -> SweepReport:
+    """Run every point of ``sweep`` not yet done in TARGET; see the module docstring.
+
+    ``checkpoints``: True for :func:`checkpoint_folder`, a folder, or False/None for
+    none. Each point in flight checkpoints into its own sub-folder (its hash), so a
+    stopped sweep resumes those points where they were; the sub-folder is removed
+    once the point's row is written.
+    """
+    folder = (checkpoint_folder(target, scheduler) if checkpoints is True
+              else Path(checkpoints) if checkpoints else None)
     db = sweep_db.connect(target)
     done = sweep_db.done_points(db)
     todo = {}
@@ -99,22 +121,29 @@ def run_sweep(sweep: Sweep, target: str, workers: int | None = None,
     if todo:
         client, cluster = _client(workers, scheduler)
         try:
-            _gather(client, db, sweep, list(todo.values()), report, progress)
+            _gather(client, db, sweep, list(todo.values()), report, progress, folder)
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
+    if folder is not None and folder.is_dir() and not any(folder.iterdir()):
+        folder.rmdir()
     report.wall_s = time.perf_counter() - t0
     return report
 
 
 def _gather(client, db, sweep: Sweep, todo: list, report: SweepReport,
-            progress: bool | None) -> None:
+            progress: bool | None, folder: Path | None) -> None:
     """Submit ``todo`` and write each result as it completes, with a progress bar."""
+    import shutil
+
     from distributed import as_completed
 
-    futures = {client.submit(run_point, p.config, key=f"aseleaf-point-{p.hash}", pure=False): p
-               for p in todo}
+    def where(p):
+        return None if folder is None else str(folder.resolve() / p.hash)
+
+    futures = {client.submit(run_point, p.config, sweep.stability, where(p),
+                             key=f"aseleaf-point-{p.hash}", pure=False): p for p in todo}
     bar = _Bar(report, client, progress, pending=len(futures))
     try:
         for fut in as_completed(futures):
@@ -124,6 +153,8 @@ def _gather(client, db, sweep: Sweep, todo: list, report: SweepReport,
             except Exception as exc:  # the task itself was lost, e.g. KilledWorker
                 result = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
             sweep_db.write_result(db, sweep, p, result)
+            if folder is not None:
+                shutil.rmtree(folder / p.hash, ignore_errors=True)
             if result["status"] == "done":
                 report.done += 1
             else:

@@ -7,6 +7,7 @@ A sweep file is a config of ``aseleaf relax`` ([sheet], [metric], [relax],
     name = "flower_k"                                   # optional; default: the file's stem
     grid = { "metric.k" = [0.05, 0.2], "relax.seed" = [0, 1, 2] }   # Cartesian product
     zip  = { "sheet.nx" = [48, 96], "sheet.period" = [40.0, 80.0] }  # paired, equal lengths
+    stability = true     # optional: λ_min of the Hessian at each end state (saddles flagged)
 
 Both at once give grid × zip. Each point is the base config with its dotted
 keys set, validated in full by :func:`aseleaf.config.parse_config` before
@@ -33,7 +34,7 @@ from ..errors import InputError
 __all__ = ["Point", "Sweep", "load_sweep", "parse_sweep", "expand", "point_hash", "column"]
 
 SECTIONS = ("sheet", "metric", "relax", "start")
-SWEEP_KEYS = ("name", "grid", "zip")
+SWEEP_KEYS = ("name", "grid", "zip", "stability")
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,8 @@ class Sweep:
     name: str
     keys: tuple[str, ...]
     points: tuple[Point, ...]
+    #: record the lowest eigenvalue of the Hessian of each point's end state
+    stability: bool = False
 
 
 def point_hash(config: RunConfig | dict[str, Any]) -> str:
@@ -97,6 +100,9 @@ def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "swe
     name = table.get("name", name)
     if not isinstance(name, str) or not name:
         raise InputError(f"sweep.name = {name!r} should be a non-empty string")
+    stability = table.get("stability", False)
+    if not isinstance(stability, bool):
+        raise InputError(f"sweep.stability = {stability!r} should be true or false")
     combos = expand(table.get("grid", {}), table.get("zip", {}))
     keys = tuple(combos[0]) if combos else ()
     points, bad, checked = [], [], {}
@@ -110,7 +116,7 @@ def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "swe
     if bad:
         raise InputError(f"{len(bad)} of {len(combos)} points are invalid:\n  - "
                          + "\n  - ".join(bad))
-    return Sweep(name=name, keys=keys, points=tuple(points))
+    return Sweep(name=name, keys=keys, points=tuple(points), stability=stability)
 
 
 def expand(grid: Any, zipped: Any) -> list[dict[str, Any]]:

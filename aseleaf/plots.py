@@ -380,6 +380,16 @@ KEY_LABELS: dict[str, tuple[str, bool]] = {
     "relax_noise": ("start noise / a", False),
     "metric_R": ("metric R / a", False), "metric_k": ("metric k / a⁻¹", False),
     "metric_sqrt_g0": ("metric √g0", False),
+    "metric_s": ("edge stretch s = √g_xx(0)", False), "metric_ell": ("decay length ℓ / a", False),
+    "thickness": ("thickness t / a", False), "overlaps": ("overlapping atoms", True),
+    "edge_mode": ("waves a period at the edge", True),
+    "edge_wavelength": ("wavelength at the edge / a", False),
+    "edge_amplitude": ("amplitude at the edge / a", False),
+    "n_generations": ("generations of waves", True),
+    "lambda_min": (r"lowest Hessian eigenvalue / $\mathcal{K}/a$", False),
+    "E_stretching": (r"stretching energy / $\mathcal{K}a^3$", False),
+    "E_bending": (r"bending energy / $\mathcal{K}a^3$", False),
+    "E_interlayer": (r"interlayer energy / $\mathcal{K}a^3$", False),
 }
 
 
@@ -397,9 +407,11 @@ def axis_label(key: str) -> tuple[str, bool]:
 
 
 def sweep(table: list[dict[str, Any]], out_path: str | Path, x: str, y: str,
-          by: str | None = None, dpi: int = 150) -> Path:
+          by: str | None = None, dpi: int = 150, log: bool = False,
+          lowest: str | None = None) -> Path:
     """``y`` against ``x`` from :func:`aseleaf.sweep.db.aggregate`: the mean over the rows of
-    each point, bars from their smallest to their largest value, a line per value of ``by``.
+    each point, bars from their smallest to their largest value (or, ``lowest``, the row of
+    lowest ``lowest``), a line per value of ``by``; ``log``: logarithmic axes.
     Axes are named by :func:`axis_label`, with integer ticks for a count or an x of integers.
     """
     out_path = check_suffix(out_path)
@@ -421,8 +433,11 @@ def sweep(table: list[dict[str, Any]], out_path: str | Path, x: str, y: str,
     for axis, count in ((ax.xaxis, x_count), (ax.yaxis, y_count)):
         if count:
             axis.set_major_locator(MaxNLocator(integer=True))
+    if log:
+        ax.set(xscale="log", yscale="log")
     ax.set(xlabel=xlabel, ylabel=ylabel,
-           title=f"{y} against {x}: mean over {n} rows, bars min–max")
+           title=(f"{y} against {x}: the row of lowest {lowest} of each point ({n} rows)"
+                  if lowest else f"{y} against {x}: mean over {n} rows, bars min–max"))
     if by is not None:
         ax.legend(fontsize=8)
     ax.grid(alpha=0.3)

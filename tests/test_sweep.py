@@ -639,8 +639,8 @@ def test_the_example_sweep_files_are_valid():
               for p in [root / "long_strips.toml", *sorted((root / "flower_sweep").glob("*.toml"))]}
     assert counts == {"long_strips": 6, "R": 15, "k": 27, "layers": 15, "ny": 9, "quick": 6}
     edge = {p.stem: load_sweep(p) for p in sorted((root / "edge_scaling").glob("*.toml"))}
-    assert {k: len(v.points) for k, v in edge.items()} == {"edge_ell": 20, "edge_s": 30,
-                                                           "edge_t": 40}
+    assert {k: len(v.points) for k, v in edge.items()} == {"edge_box": 24, "edge_ell": 24,
+                                                           "edge_s": 34, "edge_t": 48}
     assert all(v.stability for v in edge.values())
     import importlib.util  # the files are what their generator writes today
 
@@ -730,3 +730,24 @@ def test_the_old_sweep_module_names_still_import_with_a_deprecation_warning(
     """aseleaf.sweep_db and aseleaf.sweep_run moved into the aseleaf.sweep subpackage: for
     one release the old names give the same objects and one DeprecationWarning."""
     assert moved_module_warns(f"aseleaf.{old}", f"aseleaf.{new}", "aseleaf.sweep.") == 1
+
+
+def test_sweep_plot_lowest_takes_each_points_row_of_lowest_energy(tmp_path, is_picture):
+    """--lowest energy: of the starts of one point, the y of the lowest-energy row; --log."""
+    from aseleaf import plots
+    from aseleaf.sweep.db import aggregate
+
+    table = [{"t": 1.0, "ell": 4.0, "energy": 43.0, "lam": 42.9},
+             {"t": 1.0, "ell": 4.0, "energy": 47.2, "lam": 64.3},
+             {"t": 1.0, "ell": 8.0, "energy": 68.4, "lam": 51.5},
+             {"t": 1.0, "ell": 8.0, "energy": 136.1, "lam": 85.9, "x": None},
+             {"t": 2.0, "ell": 4.0, "energy": 125.6, "lam": 64.3}]
+    rows = aggregate(table, "ell", "lam", by="t", lowest="energy")
+    assert [(r["by"], r["x"], r["mean"], r["n"], r["std"]) for r in rows] == [
+        (1.0, 4.0, 42.9, 2, 0.0), (1.0, 8.0, 51.5, 2, 0.0), (2.0, 4.0, 64.3, 1, 0.0)]
+    assert aggregate(table, "ell", "lam", by="t")[0]["mean"] == pytest.approx((42.9 + 64.3) / 2)
+    with pytest.raises(InputError, match="--lowest 'E' is not a key of these rows"):
+        aggregate(table, "ell", "lam", lowest="E")
+    png = plots.sweep(rows, tmp_path / "lam.png", x="ell", y="lam", by="t", log=True,
+                      lowest="energy")
+    assert is_picture(png)

@@ -153,24 +153,32 @@ def rows(db, query: str | None = None) -> list[dict[str, Any]]:
     return out
 
 
-def aggregate(table: list[dict[str, Any]], x: str, y: str, by: str | None = None
-              ) -> list[dict[str, Any]]:
-    """Mean, min, max and count of ``y`` over the rows of each (``by``, ``x``), sorted."""
+def aggregate(table: list[dict[str, Any]], x: str, y: str, by: str | None = None,
+              lowest: str | None = None) -> list[dict[str, Any]]:
+    """Mean, min, max and count of ``y`` over the rows of each (``by``, ``x``), sorted.
+
+    With ``lowest`` (a key, e.g. ``energy``), each group gives the ``y`` of its row of
+    lowest ``lowest`` instead (mean = min = max, std 0; n still counts the group's rows):
+    the lowest of several starts of one point.
+    """
     if not table:
         raise InputError("no finished rows to plot (status=done) in this database or query")
     keys = set().union(*table)
-    for name, key in (("--x", x), ("--y", y), ("--by", by)):
+    for name, key in (("--x", x), ("--y", y), ("--by", by), ("--lowest", lowest)):
         if key is not None and key not in keys:
             raise InputError(f"{name} {key!r} is not a key of these rows; keys are "
                              f"{', '.join(sorted(keys))}")
-    groups: dict[tuple, list[float]] = {}
+    groups: dict[tuple, list[tuple[float, float]]] = {}
     for r in table:
-        if r.get(x) is None or r.get(y) is None:
+        if r.get(x) is None or r.get(y) is None or (lowest and r.get(lowest) is None):
             continue
-        groups.setdefault((r.get(by) if by else None, r[x]), []).append(float(r[y]))
-    out = [{"by": b, "x": xv, "mean": sum(v) / len(v), "min": min(v), "max": max(v),
-            "std": _std(v), "n": len(v)}
-           for (b, xv), v in groups.items()]
+        rank = float(r[lowest]) if lowest else 0.0
+        groups.setdefault((r.get(by) if by else None, r[x]), []).append((rank, float(r[y])))
+    out = []
+    for (b, xv), pairs in groups.items():
+        v = [min(pairs)[1]] if lowest else [p[1] for p in pairs]
+        out.append({"by": b, "x": xv, "mean": sum(v) / len(v), "min": min(v), "max": max(v),
+                    "std": _std(v), "n": len(pairs)})
     return sorted(out, key=lambda d: (str(d["by"]), d["x"]))
 
 

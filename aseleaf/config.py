@@ -6,7 +6,8 @@ starts. Sections and keys (every key optional but the metric)::
     [sheet]   geometry, nx, ny, layers, period, origin, a, K
     [metric]  sqrt_gxx = "expression"  |  kind = ..., with that kind's keys
     [relax]   optimizer, fmax, steps, free_period, initial, seed, noise,
-              maxstep, traj_interval, checkpoint_interval, checkpoint_seconds
+              maxstep, traj_interval, checkpoint_interval, checkpoint_seconds,
+              escape (step off saddles: aseleaf.relax(escape=True), every stage)
     [start]   the options of the start named by relax.initial (aseleaf.starts),
               e.g. modes = [[6, 0.7, 12.0], [2, 0.3, 36.0]] for "waves";
               its seed and noise are relax.seed and relax.noise
@@ -46,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .settings import RelaxSettings
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -55,19 +57,26 @@ else:  # pragma: no cover
 __all__ = ["RunConfig", "load_config", "read_toml", "parse_config", "sheet_problems",
            "DEFAULTS"]
 
+def _relax_defaults() -> dict[str, Any]:
+    """[relax]'s defaults: :class:`~aseleaf.settings.RelaxSettings`'s (the one source), but a
+    config starts its new sheet flat; [start] holds the start's options."""
+    out = RelaxSettings().todict()
+    del out["start_options"]
+    return {**out, "initial": "flat"}
+
+
 DEFAULTS: dict[str, dict[str, Any]] = {
     "sheet": {"geometry": "strip", "nx": 200, "ny": 12, "layers": 2, "period": None,
               "origin": "center", "a": 1.0, "K": 1.0},
-    "relax": {"optimizer": "LeafLBFGS", "fmax": 1e-4, "steps": 100_000, "free_period": False,
-              "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
-              "traj_interval": 100, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
+    "relax": _relax_defaults(),
 }
 #: the keys a [[stage]] table may set; the others are [relax]'s for every stage
 STAGE_KEYS = ("name", "optimizer", "fmax", "steps", "maxstep", "traj_interval")
 _TYPES = {
     "name": str, "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
     "origin": str, "a": (int, float), "K": (int, float), "optimizer": str, "fmax": (int, float),
-    "steps": int, "free_period": bool, "initial": str, "seed": int, "noise": (int, float),
+    "steps": int, "free_period": bool, "escape": bool, "initial": str, "seed": int,
+    "noise": (int, float),
     "maxstep": (int, float), "traj_interval": int, "checkpoint_interval": int,
     "checkpoint_seconds": (int, float),
 }
@@ -95,6 +104,14 @@ class RunConfig:
         if self.stages:
             out["stage"] = self.stages
         return out
+
+    def stage_settings(self, k: int = 0):
+        """The :class:`~aseleaf.settings.RelaxSettings` of stage ``k``: [relax] (k = 0, from
+        its start) or [[stage]] k (from where the last stage ended: ``initial="current"``)."""
+        if k == 0:
+            return RelaxSettings(**self.relax, start_options=self.start or None)
+        stage = {key: v for key, v in self.stages[k - 1].items() if key != "name"}
+        return RelaxSettings(**{**self.relax, **stage, "initial": "current"})
 
     def build(self):
         """The Atoms of this config's sheet (ideal and flat), calculator attached."""

@@ -31,9 +31,10 @@ from .io import load
 from .optimize import registry as optimizers
 from .optimize.registry import BFGS_MAX_ATOMS
 from .run import MAX_STRETCH, Run
+from .settings import SETTING, RelaxSettings, resolve
 
-__all__ = ["OPTIMIZER_NAMES", "INITIALS", "RelaxResult", "RelaxDiverged", "relax",
-           "initial_positions", "BFGS_MAX_ATOMS", "MAX_STRETCH"]
+__all__ = ["OPTIMIZER_NAMES", "INITIALS", "RelaxResult", "RelaxDiverged", "RelaxSettings",
+           "relax", "initial_positions", "BFGS_MAX_ATOMS", "MAX_STRETCH"]
 
 #: optimizer names (the keys of :data:`aseleaf.optimize.registry.OPTIMIZERS`)
 OPTIMIZER_NAMES = tuple(optimizers.OPTIMIZERS)
@@ -163,26 +164,27 @@ def _target(atoms: Atoms, free_period: bool, saved: dict[str, Any] | None):
 
 def relax(
     atoms: Atoms,
-    fmax: float = 1e-4,
-    steps: int = 100_000,
-    optimizer: str = "LeafLBFGS",
+    fmax: float = SETTING,
+    steps: int = SETTING,
+    optimizer: str = SETTING,
     trajectory: str | Path | None = None,
     logfile: str | Path | None = None,
-    free_period: bool = False,
-    initial: str | Atoms | Path = "current",
-    seed: int | None = 0,
-    noise: float = 1e-3,
-    start_options: dict[str, Any] | None = None,
-    maxstep: float | None = None,
-    traj_interval: int = 100,
+    free_period: bool = SETTING,
+    initial: str | Atoms | Path = SETTING,
+    seed: int | None = SETTING,
+    noise: float = SETTING,
+    start_options: dict[str, Any] | None = SETTING,
+    maxstep: float | None = SETTING,
+    traj_interval: int = SETTING,
     progress: bool | None = None,
     checkpoint: str | Path | None = None,
-    checkpoint_interval: int = 500,
-    checkpoint_seconds: float | None = 300.0,
+    checkpoint_interval: int = SETTING,
+    checkpoint_seconds: float | None = SETTING,
     resume: bool = False,
     meta: dict[str, Any] | None = None,
     handle_signals: bool = True,
-    escape: bool = False,
+    escape: bool = SETTING,
+    settings: RelaxSettings | None = None,
 ) -> RelaxResult:
     """Relax ``atoms`` (its LeafCalculator attached) until every force is below ``fmax``.
 
@@ -196,6 +198,11 @@ def relax(
     atoms : ase.Atoms
         A sheet from :func:`aseleaf.strip`, :func:`aseleaf.cylinder` or
         :func:`aseleaf.load`; left at the final shape.
+    settings : RelaxSettings, optional
+        Every setting at once (:class:`aseleaf.settings.RelaxSettings`); a keyword
+        given as well overrides it. Its defaults are relax()'s: LeafLBFGS to fmax
+        1e-4 in at most 100,000 steps from the current shape, a frame every 100
+        steps, a checkpoint every 500 steps or 300 s.
     fmax, steps : float, int
         Stop when max |F_i| < ``fmax`` (𝒦a²) or after ``steps`` steps in all.
     optimizer : str
@@ -251,6 +258,13 @@ def relax(
 
     from .warmup import compile_kernels
 
+    s = resolve(settings, fmax=fmax, steps=steps, optimizer=optimizer, free_period=free_period,
+                initial=initial, seed=seed, noise=noise, start_options=start_options,
+                maxstep=maxstep, traj_interval=traj_interval,
+                checkpoint_interval=checkpoint_interval,
+                checkpoint_seconds=checkpoint_seconds, escape=escape)
+    fmax, steps, optimizer, free_period, maxstep = (s.fmax, s.steps, s.optimizer,
+                                                    s.free_period, s.maxstep)
     _check_arguments(atoms, fmax, steps, optimizer, free_period, checkpoint, resume)
     run_meta = {"optimizer": optimizer, "free_period": bool(free_period),
                 "calc": atoms.calc.todict(), "user": meta or {}}
@@ -259,16 +273,17 @@ def relax(
     if resume:
         saved = _resume(atoms, checkpoint, run_meta)
     else:
-        atoms.positions, atoms.cell, label = initial_positions(atoms, initial, seed, noise,
-                                                               start_options)
+        atoms.positions, atoms.cell, label = initial_positions(atoms, s.initial, s.seed, s.noise,
+                                                               s.start_options)
     target = _target(atoms, free_period, saved)
     t0 = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"), optimizers.make_optimizer(
             optimizer, target, len(atoms), free_period,
             logfile=None if logfile is None else str(logfile), maxstep=maxstep) as opt, Run(
-            atoms, target, opt, steps=steps, trajectory=trajectory, traj_interval=traj_interval,
-            checkpoint=checkpoint, checkpoint_interval=checkpoint_interval,
-            checkpoint_seconds=checkpoint_seconds, meta=run_meta, progress=progress,
+            atoms, target, opt, steps=steps, trajectory=trajectory,
+            traj_interval=s.traj_interval, checkpoint=checkpoint,
+            checkpoint_interval=s.checkpoint_interval,
+            checkpoint_seconds=s.checkpoint_seconds, meta=run_meta, progress=progress,
             handle_signals=handle_signals, maxstep=maxstep, saved=saved, started=t0) as run:
         run.loop(fmax)
     wall_s = time.perf_counter() - t0
@@ -279,7 +294,8 @@ def relax(
         n_bonds=atoms.calc.lattice.n_bonds, optimizer=optimizer, initial=label,
         interrupted=run.stop.requested, atoms=atoms, history=run.history,
         wall_s_total=run.wall_before + wall_s)
-    return _escape(result, fmax, steps, optimizer, progress, handle_signals) if escape else result
+    return (_escape(result, fmax, steps, optimizer, progress, handle_signals) if s.escape
+            else result)
 
 
 #: the most saddles ``relax(..., escape=True)`` steps off before it gives up

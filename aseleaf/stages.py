@@ -1,44 +1,55 @@
-"""Staged relaxations: a config's [relax], then each [[stage]] from where the last ended.
+"""Staged relaxations: one relaxation after another, each from where the last ended.
 
-:func:`run_stages` is the one loop over a :class:`~aseleaf.config.RunConfig`'s
-stages. ``aseleaf relax`` runs it into its run folder and ``aseleaf sweep``
-into each point's folder, so a stopped run or sweep resumes from the
-checkpoints. Stage 0 writes ``leaf.traj`` and ``checkpoint.npz``, stage k ≥ 1
-``leaf.stageK.traj`` and ``checkpoint.stageK.npz`` (:func:`stage_paths`). With
-``resume``, a stage whose checkpoint exists continues from it: a finished one
-returns at once, the stopped one goes on step for step, and the later ones
-start from where it ends.
+:func:`run_stages` is the one loop over stages. ``aseleaf relax`` and each point of
+``aseleaf sweep`` run a config's [relax] and [[stage]] tables through it, into
+their folders, so a stopped run or sweep resumes from the checkpoints;
+:func:`aseleaf.flower.buckle` runs its (optimizer, fmax, steps) stages and
+Fig. `Membrane_setup` its ramp of metrics through it. A config's stage 0 writes
+``leaf.traj`` and ``checkpoint.npz``, stage k ≥ 1 ``leaf.stageK.traj`` and
+``checkpoint.stageK.npz`` (:func:`stage_paths`). With ``resume``, a stage whose
+checkpoint exists continues from it: a finished one returns at once, the
+stopped one goes on step for step, and the later ones start from where it ends.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .config import RunConfig
+from .settings import RelaxSettings
 
 __all__ = ["StagedRun", "run_stages", "stage_paths", "without_steps"]
 
 
 @dataclass
 class StagedRun:
-    """What :func:`run_stages` did: the last stage's result, one record a stage run, and
-    each stage's (trajectory, first step counted from the start of stage 0)."""
+    """What :func:`run_stages` did: one record and one :class:`~aseleaf.relax.RelaxResult` a
+    stage run, and each stage's (trajectory, first step counted from the start of stage 0)."""
 
-    result: Any  # aseleaf.relax.RelaxResult of the last stage run
     stages: list[dict[str, Any]]
+    results: list[Any]
     frames: list[tuple[Path, int]]
+
+    @property
+    def result(self):
+        """The last stage's RelaxResult."""
+        return self.results[-1]
 
     @property
     def steps(self) -> int:
         """Steps of all the stages run."""
         return self.stages[-1]["steps"]
 
+    @property
+    def interrupted(self) -> bool:
+        return bool(self.result.interrupted)
+
 
 def stage_paths(folder: str | Path, k: int) -> tuple[Path, Path]:
-    """(trajectory, checkpoint) of stage ``k`` in ``folder``."""
+    """(trajectory, checkpoint) of a config's stage ``k`` in ``folder``."""
     folder = Path(folder)
     if k == 0:
         return folder / "leaf.traj", folder / "checkpoint.npz"
@@ -50,27 +61,44 @@ def without_steps(config: dict[str, Any]) -> dict[str, Any]:
     return {**config, "relax": {k: v for k, v in config["relax"].items() if k != "steps"}}
 
 
-def run_stages(atoms, config: RunConfig, folder: str | Path, *, resume: bool = False,
+def run_stages(atoms, stages: RunConfig | Sequence[RelaxSettings],
+               folder: str | Path | None = None, *,
+               paths: Callable[[int], tuple[Path | None, Path | None]] | None = None,
+               names: Sequence[str | None] | None = None, resume: bool = False,
                logfile: str | Path | None = None, progress: bool | None = None,
                handle_signals: bool = True,
+               meta: dict[str, Any] | Callable[[int], dict[str, Any]] | None = None,
+               before: Callable[[Any, int], Any] | None = None,
                on_stage: Callable[[Any, dict[str, Any]], None] | None = None) -> StagedRun:
-    """Relax ``atoms`` by [relax] (from its start) and then each [[stage]] of ``config``.
+    """Relax ``atoms`` stage after stage, each from where the last ended.
 
     Parameters
     ----------
     atoms : ase.Atoms
-        ``config.build()``'s sheet; left at the last stage's state.
-    config : RunConfig
-        The validated config (:func:`aseleaf.config.parse_config`).
-    folder : path
-        Where the stages' trajectories and checkpoints go (it must exist).
+        The sheet (LeafCalculator attached); left at the last stage's state.
+    stages : RunConfig or sequence of RelaxSettings
+        A config (its [relax] from its start, then each [[stage]];
+        :meth:`~aseleaf.config.RunConfig.stage_settings`), or the settings of
+        each stage (a later stage starts from the current shape whatever its
+        ``initial``).
+    folder, paths
+        Where stage k writes: ``paths(k)`` gives (trajectory, checkpoint), either
+        None for none; default :func:`stage_paths` in ``folder`` (which must exist).
+    names
+        A name for each stage's record (a config's: its [[stage]] names).
     resume : bool
-        Continue each stage whose checkpoint is in ``folder``.
+        Continue each stage whose checkpoint exists.
     logfile, progress, handle_signals
-        As :func:`aseleaf.relax`; ``handle_signals`` lets SIGINT/SIGTERM stop the
-        stage in progress, after which no later stage runs.
+        As :func:`aseleaf.relax`; a stage stopped by SIGINT/SIGTERM ends the run
+        (``StagedRun.interrupted``), and no later stage runs.
+    meta : dict or callable, optional
+        What stage k's checkpoint must match to be resumed: ``meta(k)``, or the dict
+        for stage 0 and the dict with ``stage = k`` after it (default for a config:
+        the config without relax.steps).
+    before : callable, optional
+        ``before(atoms, k)`` before stage k ≥ 1 runs, e.g. to change the metric.
     on_stage : callable, optional
-        ``on_stage(atoms, record)`` after each stage, e.g. to add measures to the record.
+        ``on_stage(atoms, record)`` after each stage, e.g. to add measures to its record.
 
     Returns
     -------
@@ -85,37 +113,53 @@ def run_stages(atoms, config: RunConfig, folder: str | Path, *, resume: bool = F
         From the stage that diverged, with ``stage`` (its number) and
         ``stages`` (the records of the stages before it) set on the exception.
     """
-    from .errors import RelaxDiverged
+    from .errors import InputError, RelaxDiverged
     from .relax import relax
 
-    r = config.relax
-    meta = {"config": without_steps(config.todict())}
+    if isinstance(stages, RunConfig):
+        config = stages
+        settings = [config.stage_settings(k) for k in range(1 + len(config.stages))]
+        names = names or [None, *(st.get("name") for st in config.stages)]
+        meta = meta if meta is not None else {"config": without_steps(config.todict())}
+    else:
+        settings = list(stages)
+    if not settings or not all(isinstance(s, RelaxSettings) for s in settings):
+        raise InputError(f"stages must be a RunConfig or RelaxSettings, got {stages!r}")
+    if paths is None:
+        if folder is None:
+            raise InputError("run_stages needs a folder or paths for the stages' files")
+        paths = lambda k: stage_paths(folder, k)  # noqa: E731
+    names = list(names) if names is not None else [None] * len(settings)
+
+    def meta_of(k: int) -> dict[str, Any] | None:
+        if callable(meta):
+            return meta(k)
+        return meta if meta is None or k == 0 else {**meta, "stage": k}
+
     records: list[dict[str, Any]] = []
-    frames: list[tuple[Path, int]] = []
-    total, result = 0, None
-    for k, st in enumerate([{**r, "name": None}, *config.stages]):
-        traj, ckpt = stage_paths(folder, k)
-        start = ({"initial": r["initial"], "seed": r["seed"], "noise": r["noise"],
-                  "start_options": config.start} if k == 0 else {"initial": "current"})
+    results, frames, total = [], [], 0
+    for k, st in enumerate(settings):
+        if k and before is not None:
+            before(atoms, k)
+        traj, ckpt = paths(k)
+        if k:
+            st = st.replace(initial="current")
         try:
-            result = relax(atoms, fmax=st["fmax"], steps=st["steps"], optimizer=st["optimizer"],
-                           trajectory=traj, logfile=logfile, free_period=r["free_period"],
-                           maxstep=st["maxstep"], traj_interval=st["traj_interval"],
+            result = relax(atoms, settings=st, trajectory=traj, logfile=logfile,
                            progress=progress, checkpoint=ckpt,
-                           checkpoint_interval=r["checkpoint_interval"],
-                           checkpoint_seconds=r["checkpoint_seconds"],
-                           resume=resume and ckpt.exists(), handle_signals=handle_signals,
-                           meta=meta if k == 0 else {**meta, "stage": k}, **start)
+                           resume=bool(resume and ckpt is not None and Path(ckpt).exists()),
+                           handle_signals=handle_signals, meta=meta_of(k))
         except RelaxDiverged as exc:
             exc.stage, exc.stages = k, records
             raise
         frames.append((traj, total))
         total += result.steps
-        rec = {"stage": k, "name": st.get("name"), "target_fmax": st["fmax"],
+        rec = {"stage": k, "name": names[k], "target_fmax": st.fmax,
                **result.todict(), "stage_steps": result.steps, "steps": total}
         if on_stage is not None:
             on_stage(atoms, rec)
         records.append(rec)
+        results.append(result)
         if result.interrupted:
             break
-    return StagedRun(result=result, stages=records, frames=frames)
+    return StagedRun(stages=records, results=results, frames=frames)

@@ -1,6 +1,7 @@
 """aseleaf.plots, and the Membrane_setup run behind its figure: images written and non-empty."""
 
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -147,7 +148,8 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
     assert [h["stage"] for h in state["history"]] == stages
     assert [row[0] for row in state["log"]][-1] == state["steps"]
 
-    real_relax = aseleaf.relax
+    relax_module = sys.modules["aseleaf.relax"]  # what aseleaf.stages.run_stages calls
+    real_relax = relax_module.relax
 
     def dying_relax(atoms, **kwargs):  # killed after step 10 of the final stage
         if kwargs["checkpoint"].name == "Membrane_setup.npz":
@@ -155,10 +157,10 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
             raise KeyboardInterrupt
         return real_relax(atoms, **kwargs)
 
-    monkeypatch.setattr(aseleaf, "relax", dying_relax)
+    monkeypatch.setattr(relax_module, "relax", dying_relax)
     with pytest.raises(KeyboardInterrupt):
         ms.run(tmp_path / "cut", setup)
-    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    monkeypatch.setattr(relax_module, "relax", real_relax)
     saved = checkpoint.load(tmp_path / "cut" / "Membrane_setup.npz")
     assert saved["step"] == 10
     resumed, state2 = ms.run(tmp_path / "cut", setup)
@@ -215,7 +217,8 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tin
     from aseleaf.figures import membrane_setup as ms
 
     setup = tiny_membrane_setup(fmax=1e-9, start="ramp")
-    real_relax = aseleaf.relax
+    relax_module = sys.modules["aseleaf.relax"]  # what aseleaf.stages.run_stages calls
+    real_relax = relax_module.relax
     calls = {"n": 0}
 
     def signalled_relax(*args, **kwargs):
@@ -223,11 +226,11 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tin
         r = real_relax(*args, **kwargs)
         return dataclasses.replace(r, interrupted=True) if calls["n"] == 1 else r
 
-    monkeypatch.setattr(aseleaf, "relax", signalled_relax)
+    monkeypatch.setattr(relax_module, "relax", signalled_relax)
     with pytest.raises(KeyboardInterrupt, match="saved at step 20"):
         ms.run(tmp_path, setup)
     assert calls["n"] == 1  # no second stage after the signal
-    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    monkeypatch.setattr(relax_module, "relax", real_relax)
     _, state = ms.run(tmp_path, setup)
     assert state["done"] and state["steps"] == 60
 

@@ -185,39 +185,41 @@ def _enter_stage(atoms, setup: Setup, s: float, period: float):
 def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str, Any]]:
     """Relax (or continue relaxing) the sheet of ``setup`` in ``out``; (atoms, state).
 
-    Each stage is one :func:`aseleaf.relax` with its own checkpoint, resumed
-    when the checkpoint is there (a finished stage resumes to its end at once),
+    Each stage is one :func:`aseleaf.relax` (through :func:`aseleaf.stages.run_stages`)
+    with its own checkpoint, resumed when the checkpoint is there (a finished stage
+    resumes to its end at once),
     so the optimizer keeps its state across a stop. ``state`` holds
     the steps, wall time (over every resumed part), one row per stage and the
     log (step, s, energy, fmax) every 10 steps.
     """
-    import aseleaf
+    from ..settings import RelaxSettings
+    from ..stages import run_stages
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     state: dict[str, Any] = {"setup": json.loads(json.dumps(asdict(setup))), "steps": 0,
                              "wall_s": 0.0, "resumed": False, "history": [], "log": []}
-    atoms = None
-    for k in range(setup.first_stage, setup.stages + 1):
-        s, period = setup.stage(k)
-        atoms = _sheet(setup) if atoms is None else _enter_stage(atoms, setup, s, period)
-        traj, ckpt = _stage_files(out, setup, k)
-        resume = ckpt.is_file()
-        r = aseleaf.relax(atoms, fmax=setup.fmax, steps=setup.final_steps if k >= setup.stages
-                          else setup.stage_steps, optimizer=setup.optimizer, trajectory=traj,
-                          traj_interval=setup.traj_interval, checkpoint=ckpt, resume=resume,
-                          meta={"figure": LABEL, "setup": state["setup"], "stage": k},
-                          progress=progress)
-        state["resumed"] |= resume
-        state["log"] += [[state["steps"] + st, s, e, f] for st, e, f in r.history]
-        state["steps"] += r.steps
+    ks = list(range(setup.first_stage, setup.stages + 1))
+    settings = [RelaxSettings(optimizer=setup.optimizer, fmax=setup.fmax,
+                              steps=setup.final_steps if k >= setup.stages else setup.stage_steps,
+                              traj_interval=setup.traj_interval) for k in ks]
+    state["resumed"] = any(_stage_files(out, setup, k)[1].is_file() for k in ks)
+    atoms = _sheet(setup)
+    run = run_stages(atoms, settings, paths=lambda i: _stage_files(out, setup, ks[i]),
+                     resume=True, progress=progress,
+                     meta=lambda i: {"figure": LABEL, "setup": state["setup"], "stage": ks[i]},
+                     before=lambda at, i: _enter_stage(at, setup, *setup.stage(ks[i])))
+    for i, (r, (_, first)) in enumerate(zip(run.results, run.frames, strict=True)):
+        s, period = setup.stage(ks[i])
+        state["log"] += [[first + st, s, e, f] for st, e, f in r.history]
+        state["steps"] = first + r.steps
         state["wall_s"] += r.wall_s_total
-        state["history"].append({"stage": k, "s": s, "period": period, "steps": state["steps"],
-                                 "energy": r.energy, "fmax": r.fmax, "wall_s": r.wall_s_total,
-                                 "converged": r.converged})
-        if r.interrupted:  # SIGINT/SIGTERM: the checkpoint is saved, stop here
-            raise KeyboardInterrupt(f"saved at step {state['steps']}; run again to resume")
-    state["done"], state["converged"] = True, bool(r.converged)
+        state["history"].append({"stage": ks[i], "s": s, "period": period,
+                                 "steps": state["steps"], "energy": r.energy, "fmax": r.fmax,
+                                 "wall_s": r.wall_s_total, "converged": r.converged})
+    if run.interrupted:  # SIGINT/SIGTERM: the checkpoint is saved, stop here
+        raise KeyboardInterrupt(f"saved at step {state['steps']}; run again to resume")
+    state["done"], state["converged"] = True, bool(run.result.converged)
     return atoms, state
 
 

@@ -34,6 +34,9 @@ def first_onset(rows: Iterable[dict[str, Any]], a: float = 1.0,
                 None)
 
 
+#: the keys of :func:`~aseleaf.flower.rim.rim_measures` a stage's record carries
+_RIM_KEYS = ("ripples", "dominant_mode", "amplitude", "rim_radius", "height_ptp")
+
 #: FIRE from the started cylinder to fmax 1e-3 (capped), LBFGS to finish the same fmax, then
 #: LBFGS to 1e-4: the "deep" stage, along which a strongly buckled rim keeps coarsening.
 STAGES = (("FIRE", 1e-3, 40_000), ("LBFGS", 1e-3, 20_000), ("LBFGS", 1e-4, 20_000))
@@ -102,7 +105,8 @@ def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
     """
     import tempfile
 
-    from ..relax import relax
+    from ..settings import RelaxSettings
+    from ..stages import run_stages
 
     sheet, _ = cylinder_sheet(atoms)
     stages = [tuple(st) for st in stages]
@@ -111,26 +115,31 @@ def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
     if trajectories is not None and len(trajectories) != len(stages):
         raise InputError(f"give one trajectory per stage ({len(stages)}), got "
                          f"{len(trajectories)}")
-    done, history, offset, wall = [], [], 0, 0.0
-    scratch = atoms.copy()
-    scratch.calc = atoms.calc
+    settings = [RelaxSettings(optimizer=name, fmax=f, steps=n, traj_interval=every)
+                for name, f, n in stages]
     with tempfile.TemporaryDirectory(prefix="aseleaf-buckle-") as tmp:
         folder = Path(checkpoint_dir or tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        for k, (name, f, n) in enumerate(stages):
+
+        def paths(k):
             traj = folder / f"stage{k}.traj" if trajectories is None else Path(trajectories[k])
-            ckpt = folder / f"stage{k}.npz" if checkpoint_dir is not None else None
-            r = relax(atoms, fmax=f, steps=n, optimizer=name, trajectory=traj,
-                      traj_interval=every, progress=False, checkpoint=ckpt,
-                      resume=ckpt is not None and ckpt.is_file(),
-                      meta={"buckle_stage": k, "stages": stages})
-            if r.interrupted:  # SIGINT/SIGTERM: do not go on to the next stage
-                raise KeyboardInterrupt(f"stopped in stage {k} ({name}) at step {r.steps}")
-            history += _stage_history(traj, scratch, k, name, offset)
-            offset += r.steps
-            wall += r.wall_s_total
-            scratch.positions = atoms.positions
-            done.append({**r.todict(), **rim_measures(scratch)})
+            return traj, folder / f"stage{k}.npz" if checkpoint_dir is not None else None
+
+        run = run_stages(atoms, settings, paths=paths, resume=True, progress=False,
+                         meta=lambda k: {"buckle_stage": k, "stages": stages},
+                         on_stage=lambda at, rec: rec.update(rim_measures(at)))
+        if run.interrupted:  # SIGINT/SIGTERM: do not go on to the next stage
+            raise KeyboardInterrupt(f"stopped in stage {len(run.stages) - 1} "
+                                    f"({stages[len(run.stages) - 1][0]}) at step "
+                                    f"{run.result.steps}")
+        scratch = atoms.copy()
+        scratch.calc = atoms.calc
+        history = []
+        for k, (traj, first) in enumerate(run.frames):
+            history += _stage_history(traj, scratch, k, stages[k][0], first)
+    done = [{**r.todict(), **{key: rec[key] for key in rec if key in _RIM_KEYS}}
+            for r, rec in zip(run.results, run.stages, strict=True)]
+    wall = sum(r.wall_s_total for r in run.results)
     a = sheet.get("a", 1.0)
     onset = first_onset(history, a, onset_amplitude)
     return Buckling(stages=done, history=history,

@@ -11,8 +11,10 @@ from 6 wave starts (:func:`aseleaf.starts.waves`, one term A e^(−y/ℓ)) aroun
 the wave number of Eq. `wavelength`, m = 2, 3, 4, 5, 6, 8 waves a period for
 s = 2 (:func:`starts`), the seed of their phases and noise m; its rows record
 the energies E(m) whose minimum gives the preferred wavelength.
-LeafLBFGS relaxes each to fmax 1e-4, and the sweep records λ_min of the
-Hessian (``[sweep] stability = true``) to flag saddles.
+LeafLBFGS relaxes each to fmax 1e-4, steps off any saddle it ends on along the
+negative mode and relaxes again (``relax.escape``, up to 5 times), and the sweep
+records λ_min of the Hessian of the end state (``[sweep] stability = true``) to
+flag the saddles left.
 
 The three files share one database, and a point in two of them runs once:
 
@@ -65,6 +67,7 @@ steps = 200000
 initial = "waves"
 noise = 1e-3
 traj_interval = 10000    # the trajectories are not measured; keep them small
+escape = true            # at a saddle, step off along the negative mode and relax again
 
 [sweep]
 name = "{name}"

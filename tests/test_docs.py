@@ -16,7 +16,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 TABLE = DOCS / "equations.md"
-CITING = [ROOT / "README.md", *sorted((ROOT / "aseleaf").rglob("*.py")),
+PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", ROOT / "benchmarks" / "README.md"]
+CITING = [*PAGES, *sorted((ROOT / "aseleaf").rglob("*.py")),
           *sorted((ROOT / "examples").glob("*.py")), *sorted((ROOT / "tests").glob("*.py")),
           *sorted(DOCS.glob("*.md"))]
 CITING.remove(Path(__file__).resolve())  # its patterns and examples are not citations
@@ -108,6 +109,45 @@ def test_tests_and_files_named_in_the_docs_exist():
                     md.name, current, m.group(2))
         for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text):
             assert (md.parent / target).exists(), (md.name, target)
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading: lower case, punctuation and code marks
+    dropped, spaces as hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def _anchors(md: Path) -> set[str]:
+    text = re.sub(r"```.*?```", "", md.read_text(encoding="utf-8"), flags=re.S)
+    return {_anchor(h) for h in re.findall(r"^#+ (.+)$", text, re.M)}
+
+
+def test_links_of_the_readme_changelog_benchmarks_and_docs_resolve_to_files_and_headings():
+    """Every relative link of README.md, CHANGELOG.md, benchmarks/README.md and docs/*.md
+    names a file that exists and, with #anchor into a Markdown file, one of its headings."""
+    assert _anchor("Figs. 5–7: the strip (Secs. X and XI)") == "figs-57-the-strip-secs-x-and-xi"
+    assert _anchor("Fig. 5 `strip_comparison`") == "fig-5-strip_comparison"
+    for md in [*PAGES, *sorted(DOCS.glob("*.md"))]:
+        text = re.sub(r"```.*?```", "", md.read_text(encoding="utf-8"), flags=re.S)
+        for target, anchor in re.findall(r"\]\(([^)#:]*)(?:#([^)]*))?\)", text):
+            path = (md.parent / target).resolve() if target else md
+            assert path.exists(), (md.relative_to(ROOT).as_posix(), target)
+            if anchor and path.suffix == ".md":
+                assert anchor in _anchors(path), (md.relative_to(ROOT).as_posix(), target,
+                                                  anchor)
+
+
+def test_readme_has_its_contents_and_stays_short():
+    """README (issue 23): at most ~250 lines, a table of contents naming each of its
+    sections, and the results, speed and history on their own pages."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert len(text.splitlines()) <= 255
+    sections = re.findall(r"^## (.+)$", re.sub(r"```.*?```", "", text, flags=re.S), re.M)
+    contents = text[text.index("## Contents"):].split("\n## ")[0]
+    listed = re.findall(r"\]\(#([^)]+)\)", contents)
+    assert listed == [_anchor(s) for s in sections if s != "Contents"]
+    for page in ("docs/results.md", "benchmarks/README.md", "CHANGELOG.md"):
+        assert f"]({page}" in text
 
 
 def _paper_source() -> Path | None:

@@ -1,5 +1,8 @@
-"""README's snippets, run as written, against the numbers README quotes for them."""
+"""README's snippets (and those of docs/results.md, where README's results went), run as
+written, against the numbers the text quotes for them."""
 
+import contextlib
+import io
 import math
 import re
 from pathlib import Path
@@ -9,48 +12,71 @@ import pytest
 
 import aseleaf
 
-README = (Path(__file__).parents[1] / "README.md").read_text()
+ROOT = Path(__file__).parents[1]
+README = (ROOT / "README.md").read_text()
+RESULTS = (ROOT / "docs" / "results.md").read_text()
 
 
-def _block(first_line: str) -> str:
-    """The ```python block of README whose code contains ``first_line``."""
-    for code in re.findall(r"```python\n(.*?)```", README, flags=re.S):
+def _block(first_line: str, text: str = README, name: str = "README") -> str:
+    """The ```python block of ``text`` whose code contains ``first_line``."""
+    for code in re.findall(r"```python\n(.*?)```", text, flags=re.S):
         if first_line in code:
             return code
-    raise AssertionError(f"README has no python block with {first_line!r}")
+    raise AssertionError(f"{name} has no python block with {first_line!r}")
+
+
+@pytest.mark.slow  # relaxes the 4,800-atom strip to fmax 1e-8 (about 3 s)
+def test_the_quickstart_prints_what_its_comments_say(tmp_path, monkeypatch):
+    """README's quickstart, as written: a sheet built, driven by ASE's FIRE, relaxed by
+    LeafNewton to the minimum (E = 1.3032479371, the main job's 10 digits), loaded back
+    and exported; each print() line is the comment beside it."""
+    monkeypatch.chdir(tmp_path)
+    code = _block("aseleaf.mesh.export(atoms")
+    assert len(code.splitlines()) <= 15
+    code = code.replace("trajectory=\"leaf.traj\")", "trajectory=\"leaf.traj\", progress=False)")
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README", "exec"), {})
+    quoted = re.findall(r"^print\(.*#\s*(.+?)\s*$", code, flags=re.M)
+    assert out.getvalue().splitlines() == quoted == ["4800 5.018", "E = 1.3032479371"]
+    assert "E = 1.3032479371" in README
+    assert (tmp_path / "leaf.traj").is_file() and (tmp_path / "leaf.glb").stat().st_size > 0
 
 
 @pytest.mark.slow
-def test_the_first_snippet_ends_in_the_band_readme_quotes(tmp_path, monkeypatch):
-    """FIRE from the analytic start: E = 1.3054 (1.305441 and 1.305448 on two CPUs),
-    2,486-2,527 steps; README quotes both."""
+def test_the_fire_snippet_ends_in_the_band_the_results_quote(tmp_path, monkeypatch):
+    """FIRE from the analytic start (docs/results.md, Fig. strip_comparison; README's first
+    snippet until the results moved there): E = 1.3054 (1.305441 and 1.305448 on two CPUs),
+    2,486-2,527 steps; the page quotes both."""
     monkeypatch.chdir(tmp_path)
-    code = _block("optimizer=\"FIRE\", initial=\"analytic\"")
+    code = _block("optimizer=\"FIRE\", initial=\"analytic\"", RESULTS, "docs/results.md")
     code = code.replace("trajectory=\"leaf.traj\")", "trajectory=\"leaf.traj\", progress=False)")
     scope: dict = {}
     exec(compile(code.replace("print(", "(lambda *a: None)("), "README", "exec"), scope)
     result = scope["result"]
     assert result.converged and round(result.energy, 4) == 1.3054
     assert 2_400 <= result.steps <= 2_650
-    assert "E = 1.3054 (1.305441 after 2,527 steps and\n1.305448 after 2,486" in README
+    assert "E = 1.3054 (1.305441 after 2,527 steps and 1.305448 after 2,486" in " ".join(
+        RESULTS.split())
     assert len(scope["atoms"]) == 4800 and scope["atoms"].calc is not None  # load() rebuilt
 
 
-@pytest.mark.slow  # builds README's 72,000-atom leaf (3 s)
+@pytest.mark.slow  # builds the 72,000-atom leaf of docs/results.md (3 s)
 def test_the_contact_snippets_overlap_count():
-    """README's count, and the per-atom mask that ``aseleaf render --color-by overlaps``
-    draws (:func:`aseleaf.contact.overlapping`) marks exactly the atoms counted."""
+    """The count docs/results.md quotes (Fig. Membrane_setup with self-contact; README's until
+    the results moved there), and the per-atom mask that ``aseleaf render --color-by
+    overlaps`` draws (:func:`aseleaf.contact.overlapping`) marks exactly the atoms counted."""
     from aseleaf.contact import overlapping, overlaps
     from aseleaf.mesh import atom_values
 
-    code = _block("aseleaf.contact.overlaps(leaf)")
+    code = _block("aseleaf.contact.overlaps(leaf)", RESULTS, "docs/results.md")
     quoted = int(re.search(r"overlaps\(leaf\)\s+# ([\d,]+)", code).group(1).replace(",", ""))
     scope = {"aseleaf": aseleaf, "math": math}
-    exec(compile(code.splitlines()[0] + "\n" + code.splitlines()[1], "README", "exec"), scope)
+    exec(compile(code.splitlines()[0] + "\n" + code.splitlines()[1], "results", "exec"), scope)
     leaf = scope["leaf"]
     assert aseleaf.contact.overlaps(leaf) == quoted == 4554
     mask = overlapping(leaf)
-    assert mask.dtype == bool and mask.sum() == overlaps(leaf) == 4554  # README's count
+    assert mask.dtype == bool and mask.sum() == overlaps(leaf) == 4554  # the quoted count
     assert np.array_equal(atom_values(leaf, "overlaps"), mask.astype(float))
 
 

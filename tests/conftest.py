@@ -63,21 +63,6 @@ def check_period_shifts():
     return _check_period_shifts
 
 
-@pytest.fixture
-def tiny_membrane_setup():
-    """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,
-    24 × 8 atoms, two stages of 20 steps and 40 final steps, a frame every 10."""
-    from aseleaf.figures import membrane_setup as ms
-
-    def make(**changes):
-        kw = dict(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                  traj_interval=10,
-                  waves=(2, 1))
-        return ms.Setup(**{**kw, **changes})
-
-    return make
-
-
 def _moved_module_warns(old: str, new: str, fragment: str) -> int:
     """In a fresh process (where ``old`` is imported anew): import module ``old``, check that it
     gives the very objects of ``new.__all__``, and count its DeprecationWarnings naming

@@ -128,6 +128,21 @@ def test_convergence_needs_energies(tmp_path):
         plots.convergence(tmp_path / "missing.traj", tmp_path / "c.png")
 
 
+@pytest.fixture
+def tiny_membrane_setup():
+    """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,
+    24 × 8 atoms, two stages of 20 steps and 40 final steps, a frame every 10."""
+    from aseleaf.figures import membrane_setup as ms
+
+    def make(**changes):
+        kw = dict(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
+                  traj_interval=10,
+                  waves=(2, 1))
+        return ms.Setup(**{**kw, **changes})
+
+    return make
+
+
 @pytest.mark.parametrize("start, stages", [
     ("ramp", [1, 2]), pytest.param("waves", [2], marks=pytest.mark.slow)])
 def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages,

@@ -6,7 +6,8 @@ starts. Sections and keys (every key optional but the metric)::
     [sheet]   geometry, nx, ny, layers, period, origin, a, K
     [metric]  sqrt_gxx = "expression"  |  kind = ..., with that kind's keys
     [relax]   optimizer, fmax, steps, free_period, initial, seed, noise,
-              maxstep, traj_interval, checkpoint_interval, checkpoint_seconds
+              maxstep, traj_interval, checkpoint_interval, checkpoint_seconds,
+              escape (step off saddles: aseleaf.relax(escape=True), every stage)
     [start]   the options of the start named by relax.initial (aseleaf.starts),
               e.g. modes = [[6, 0.7, 12.0], [2, 0.3, 36.0]] for "waves";
               its seed and noise are relax.seed and relax.noise
@@ -60,14 +61,16 @@ DEFAULTS: dict[str, dict[str, Any]] = {
               "origin": "center", "a": 1.0, "K": 1.0},
     "relax": {"optimizer": "LeafLBFGS", "fmax": 1e-4, "steps": 100_000, "free_period": False,
               "initial": "flat", "seed": 0, "noise": 1e-3, "maxstep": None,
-              "traj_interval": 100, "checkpoint_interval": 500, "checkpoint_seconds": 300.0},
+              "traj_interval": 100, "checkpoint_interval": 500, "checkpoint_seconds": 300.0,
+              "escape": False},
 }
 #: the keys a [[stage]] table may set; the others are [relax]'s for every stage
 STAGE_KEYS = ("name", "optimizer", "fmax", "steps", "maxstep", "traj_interval")
 _TYPES = {
     "name": str, "geometry": str, "nx": int, "ny": int, "layers": int, "period": (int, float),
     "origin": str, "a": (int, float), "K": (int, float), "optimizer": str, "fmax": (int, float),
-    "steps": int, "free_period": bool, "initial": str, "seed": int, "noise": (int, float),
+    "steps": int, "free_period": bool, "escape": bool, "initial": str, "seed": int,
+    "noise": (int, float),
     "maxstep": (int, float), "traj_interval": int, "checkpoint_interval": int,
     "checkpoint_seconds": (int, float),
 }

@@ -105,6 +105,7 @@ def run_stages(atoms, config: RunConfig, folder: str | Path, *, resume: bool = F
                            checkpoint_interval=r["checkpoint_interval"],
                            checkpoint_seconds=r["checkpoint_seconds"],
                            resume=resume and ckpt.exists(), handle_signals=handle_signals,
+                           escape=r["escape"],
                            meta=meta if k == 0 else {**meta, "stage": k}, **start)
         except RelaxDiverged as exc:
             exc.stage, exc.stages = k, records

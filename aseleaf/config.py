@@ -312,7 +312,8 @@ def _relax_problems(r: dict[str, Any]) -> list[str]:
         v = r[key]
         if v is not None and isinstance(v, int | float) and not (math.isfinite(v) and v >= 0
                                                                 and (v > 0 or key == "noise")):
-            out.append(f"relax.{key} = {v!r} must be a positive number")
+            out.append(f"relax.{key} = {v!r} must be "
+                       + ("a number ≥ 0" if key == "noise" else "a positive number"))
     for key, low in (("steps", 0), ("traj_interval", 1), ("checkpoint_interval", 1)):
         v = r[key]
         if isinstance(v, int) and not isinstance(v, bool) and v < low:

@@ -18,7 +18,8 @@ __all__ = ["load", "read_leaf_frame", "read_frames", "write_json_atomic", "Atomi
 
 
 def read_frames(path: str | Path, index: int | slice = -1):
-    """Frames of an ASE trajectory, with a clear error for a missing or corrupt file."""
+    """Frames of an ASE trajectory (an Atoms for an int ``index``, a list for a slice) and
+    the number of frames in the file, with a clear error for a missing or corrupt file."""
     from ase.io.trajectory import Trajectory
 
     path = Path(path)
@@ -29,7 +30,9 @@ def read_frames(path: str | Path, index: int | slice = -1):
             n = len(traj)
             if n == 0:
                 raise InputError(f"{str(path)!r} holds no frames")
-            return traj[index], n
+            frames = traj[index]
+            # a slice is a lazy view of the file, closed on return: read its frames now
+            return (list(frames) if isinstance(index, slice) else frames), n
     except InputError:
         raise
     except (IndexError, TypeError) as exc:

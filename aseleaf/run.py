@@ -41,9 +41,9 @@ class Guard:
 
     every = 10
 
-    def __init__(self, atoms: Atoms, maxstep: float | None):
+    def __init__(self, atoms: Atoms, maxstep: float | None, step: int = 0):
         self.atoms, self.maxstep, self.ok = atoms, maxstep, True
-        self.good = (atoms.positions.copy(), atoms.cell.array.copy(), 0)
+        self.good = (atoms.positions.copy(), atoms.cell.array.copy(), step)  # step: the first
         self.e0: float | None = None
 
     def check(self, step: int) -> None:
@@ -134,6 +134,17 @@ def open_trajectory(path: str | Path, atoms: Atoms, keep_through: int | None):
     return Trajectory(str(path), "a", atoms)
 
 
+def _last_step(path: str | Path) -> int | None:
+    """The step of a trajectory's last frame (None: no frame, or none readable)."""
+    from ase.io.trajectory import Trajectory
+
+    try:
+        with Trajectory(str(path), "r") as traj:
+            return traj[-1].info.get("step") if len(traj) else None
+    except Exception:
+        return None
+
+
 class _Progress:
     """How far fmax has come to its target on a log scale: a tqdm bar on a terminal (0 % at
     the first step's fmax, 100 % at the target; it holds the best fmax so far), otherwise a
@@ -213,8 +224,10 @@ class Run:
         self.checkpoint, self.meta = checkpoint, meta or {}
         self.checkpoint_interval = max(1, int(checkpoint_interval))
         self.checkpoint_seconds = checkpoint_seconds
-        self.guard, self.stop = Guard(atoms, maxstep), StopRequest(handle_signals)
+        self.guard = Guard(atoms, maxstep, step=self.start_step)
+        self.stop = StopRequest(handle_signals)
         self.progress_flag, self.traj, self.converged = progress, None, False
+        self.last_frame: int | None = None  # the step of the last frame written
         self.resumed = saved is not None
         self.wall_before = float(saved.get("wall_s", 0.0)) if saved else 0.0
         self.t0 = time.perf_counter() if started is None else started  # wall_s counts from it
@@ -227,12 +240,14 @@ class Run:
         if self.traj_path is not None:
             self.traj = open_trajectory(self.traj_path, self.atoms, keep_through=self.start_step
                                         if self.resumed else None)
+            if self.resumed:
+                self.last_frame = _last_step(self.traj_path)
             self.opt.attach(self.write_frame, interval=self.interval)
         self.progress = _Progress(self.steps, self.start_step, self.progress_flag)
         return self
 
     def write_frame(self, step: int | None = None) -> None:
-        self.atoms.info["step"] = int(self.opt.nsteps if step is None else step)
+        self.atoms.info["step"] = self.last_frame = int(self.opt.nsteps if step is None else step)
         self.traj.write(self.atoms)
 
     def save_checkpoint(self, finished: bool = False) -> None:
@@ -269,7 +284,7 @@ class Run:
             if converged or self.stop.requested:
                 break
             self.progress.tick(n, float(self.atoms.calc.results["energy"]), f)
-            if self.checkpoint is not None and n > self.start_step and (
+            if self.checkpoint is not None and self.start_step < n < self.steps and (
                     n % self.checkpoint_interval == 0 or (
                         self.checkpoint_seconds is not None
                         and time.perf_counter() - last_save > self.checkpoint_seconds)):
@@ -281,8 +296,8 @@ class Run:
         self.progress.close()
         if isinstance(exc, RelaxDiverged):
             self.guard.restore()
-            if self.traj is not None:
-                self.write_frame(step=self.guard.good[2])
+            if self.traj is not None and self.last_frame != self.guard.good[2]:
+                self.write_frame(step=self.guard.good[2])  # unless it is the last frame
         n = int(self.opt.nsteps)
         if exc_type is None:
             res = self.atoms.calc.results

@@ -84,11 +84,13 @@ def done_points(db) -> set[str]:
 
 def _kv(value: Any) -> Any:
     """A value ase.db can keep as a key-value pair (bool, int, float, str), or None."""
-    if isinstance(value, bool) or type(value).__name__ == "bool_":
+    import numpy as np
+
+    if isinstance(value, bool | np.bool_):  # NumPy 2 names np.bool_ "bool", not "bool_"
         return bool(value)
-    if isinstance(value, int) or type(value).__name__.startswith("int"):
+    if isinstance(value, int | np.integer):
         return int(value)
-    if isinstance(value, float) or type(value).__name__.startswith("float"):
+    if isinstance(value, float | np.floating):
         return float(value) if math.isfinite(float(value)) else None
     if isinstance(value, str):
         return value
@@ -130,10 +132,11 @@ def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
     atoms = result.get("atoms")
     with db:
         old = [row.id for row in db.select(point=point.hash)]
-        if old:
+        new = db.write(atoms if atoms is not None else Atoms(), key_value_pairs=kvp,
+                       data=json.loads(json.dumps(data, default=str)))
+        if old:  # after the write: ase.db's SQLite delete commits (its VACUUM) at once
             db.delete(old)
-        return db.write(atoms if atoms is not None else Atoms(), key_value_pairs=kvp,
-                        data=json.loads(json.dumps(data, default=str)))
+    return new
 
 
 def rows(db, query: str | None = None) -> list[dict[str, Any]]:
@@ -179,7 +182,13 @@ def aggregate(table: list[dict[str, Any]], x: str, y: str, by: str | None = None
         v = [min(pairs)[1]] if lowest else [p[1] for p in pairs]
         out.append({"by": b, "x": xv, "mean": sum(v) / len(v), "min": min(v), "max": max(v),
                     "std": _std(v), "n": len(pairs)})
-    return sorted(out, key=lambda d: (str(d["by"]), d["x"]))
+    return sorted(out, key=lambda d: (_order(d["by"]), d["x"]))
+
+
+def _order(v: Any) -> tuple:
+    """Sort key of a ``by`` value: numbers in numeric order, then the rest by their text."""
+    number = isinstance(v, int | float) and not isinstance(v, bool)
+    return (0, v, "") if number else (1, 0, str(v))
 
 
 def _std(v: list[float]) -> float:

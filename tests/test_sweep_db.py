@@ -87,6 +87,30 @@ def test_connect_refuses_targets_it_cannot_use(tmp_path, name, make, expected):
     assert sorted(p.name for p in tmp_path.iterdir()) == ([name] if make else [])
 
 
+@pytest.mark.parametrize("error, expected", [
+    (ImportError("No module named 'psycopg2'"),
+     "--db {t!r} needs ase-db-backends and psycopg2-binary (installed with aseleaf): No module "
+     "named 'psycopg2'"),
+    (RuntimeError("connection to server at \"h\" (1.2.3.4), port 5432 failed:\n\tConnection "
+                  "refused\n"),
+     "cannot reach the PostgreSQL database {t!r}: connection to server at \"h\" (1.2.3.4), "
+     "port 5432 failed: Connection refused"),
+])
+def test_a_postgresql_target_that_cannot_be_used_is_one_line(monkeypatch, error, expected):
+    """No server needed: ase.db's connect raises as psycopg2's absence or a refused
+    connection would; the message is one line, whatever the driver's layout."""
+    import ase.db
+
+    def refuse(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(ase.db, "connect", refuse)
+    target = "postgresql://u@h:5432/d"
+    with pytest.raises(InputError) as info:
+        sweep_db.connect(target)
+    assert str(info.value) == expected.format(t=target)
+
+
 # --- write_result ---------------------------------------------------------------------------
 
 def test_a_done_row_holds_the_atoms_the_swept_values_and_the_flat_measures(db, sweep):

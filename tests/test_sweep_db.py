@@ -129,16 +129,20 @@ def test_a_done_row_holds_the_atoms_the_swept_values_and_the_flat_measures(db, s
     assert row.data["measures"]["ripples"] == 3 and "stages" not in row.data
 
 
-@pytest.mark.parametrize("value, expected", [
-    (np.bool_(True), True), (np.bool_(False), False), (np.int64(7), 7), (np.uint8(7), 7),
-    (np.int32(-2), -2), (np.float32(0.5), 0.5), (np.float64(np.nan), None),
-    (np.float64(-np.inf), None), (True, True), ((1, 2), "[1, 2]"), ({"a": 1}, '{"a": 1}'),
-])
-def test_a_measure_of_a_numpy_type_is_kept_as_the_plain_value(db, sweep, value, expected):
-    result = _done(measures={"m": value})
-    row = db.get(id=sweep_db.write_result(db, sweep, sweep.points[0], result))
-    got = row.key_value_pairs.get("m")
-    assert got == expected and type(got) is type(expected)
+#: measures of NumPy and other types, and the key-value pair each becomes (None: no pair)
+PLAIN = {"b1": (np.bool_(True), True), "b0": (np.bool_(False), False), "i64": (np.int64(7), 7),
+         "u8": (np.uint8(7), 7), "i32": (np.int32(-2), -2), "f32": (np.float32(0.5), 0.5),
+         "nan": (np.float64(np.nan), None), "inf": (np.float64(-np.inf), None),
+         "true": (True, True), "pair": ((1, 2), "[1, 2]"), "table": ({"a": 1}, '{"a": 1}')}
+
+
+def test_a_measure_of_a_numpy_type_is_kept_as_the_plain_value(db, sweep):
+    result = _done(measures={k: v for k, (v, _) in PLAIN.items()})
+    kvp = db.get(id=sweep_db.write_result(db, sweep, sweep.points[0], result)).key_value_pairs
+    got = {k: kvp.get(k) for k in PLAIN}
+    assert got == {k: want for k, (_, want) in PLAIN.items()}
+    assert {k: type(v) for k, v in got.items()} == {k: type(want) for k, (_, want) in
+                                                    PLAIN.items()}
 
 
 def test_each_named_stage_adds_its_keys(db, sweep):

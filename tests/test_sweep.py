@@ -751,3 +751,27 @@ def test_sweep_plot_lowest_takes_each_points_row_of_lowest_energy(tmp_path, is_p
     png = plots.sweep(rows, tmp_path / "lam.png", x="ell", y="lam", by="t", log=True,
                       lowest="energy")
     assert is_picture(png)
+
+
+def test_a_point_hash_never_reads_as_a_number():
+    """ase.db refuses a string value that float() reads; a config whose first 16 hex digits
+    are such a string (found in a real sweep: "399017443e781084") takes the next 16."""
+    import hashlib
+    import json as _json
+
+    from aseleaf.sweep import spec
+
+    def digest(d):
+        text = _json.dumps(d, sort_keys=True, separators=(",", ":"), default=str)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    found = None
+    for i in range(20_000):  # about 1 in 1,000 hex strings of 16 read as a float
+        d = {"relax": {"seed": i}}
+        if spec._reads_as_number(digest(d)[:16]):
+            found = d
+            break
+    assert found is not None
+    h = point_hash(found)
+    assert h == digest(found)[16:32] and not spec._reads_as_number(h)
+    assert point_hash({"relax": {"seed": 0}}) == digest({"relax": {"seed": 0}})[:16]

@@ -65,10 +65,27 @@ class Sweep:
 
 
 def point_hash(config: RunConfig | dict[str, Any]) -> str:
-    """16 hex digits of SHA-256 over the config's canonical JSON (sorted keys)."""
+    """16 hex digits of SHA-256 over the config's canonical JSON (sorted keys).
+
+    The first 16 that do not read as a number (ase.db refuses a string such as
+    "399017443e781084", which float() reads): one config in a thousand or so
+    skips to the next 16.
+    """
     d = config.todict() if isinstance(config, RunConfig) else config
     text = json.dumps(d, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    for k in range(0, len(digest) - 15, 16):
+        if not _reads_as_number(digest[k:k + 16]):
+            return digest[k:k + 16]
+    return "h" + digest[:15]
+
+
+def _reads_as_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def column(dotted: str) -> str:

@@ -5,8 +5,12 @@ period. Its displacement from its mean line, d_ji = (y_ji − ȳ_j, z_ji − z̄
 is Fourier-analysed along the row's nx columns (:func:`row_spectrum`):
 |d̂_jm| is the amplitude of m waves per period λ, and it does not change when
 the strip turns about x, the one rotation its period leaves free. A row's
-dominant mode is the m ≥ 1 of the largest |d̂_jm|; a row whose largest
-amplitude is below ``floor`` is flat (m = 0). A generation is a run of rows,
+dominant mode is the m ≥ 1 of the largest slope amplitude m·|d̂_jm| (the
+spectrum of ∂d/∂x), so that one slow undulation of the whole row, which
+can be the largest |d̂| when the edge is strongly stretched (s = 3: |d̂_1| =
+10.6 a beside |d̂_5| = 6.4 a on a sheet with five folds a period), does not
+hide its waves; a row whose dominant amplitude |d̂_m| is below ``floor`` is
+flat (m = 0). A generation is a run of rows,
 from the edge inwards, with one dominant mode (Fig. `Membrane_setup` has two:
 6 waves a period at the edge, 2 further in). Runs shorter than ``min_rows``
 are noise at a change of mode and join the run before them.
@@ -67,10 +71,12 @@ def row_spectrum(atoms) -> tuple[np.ndarray, np.ndarray]:
 
 
 def dominant_modes(atoms, floor: float = FLOOR) -> dict[str, np.ndarray]:
-    """Per row: ``y`` (material), ``m`` (dominant mode, 0 if flat), ``amplitude`` (its |d̂|)."""
+    """Per row: ``y`` (material), ``m`` (dominant mode of the slope, 0 if flat),
+    ``amplitude`` (its |d̂|)."""
     y_j, amp_jm = row_spectrum(atoms)
     a = float(atoms.calc.parameters["sheet"].get("a", 1.0))
-    m_j = amp_jm[:, 1:].argmax(axis=1) + 1
+    m_m = np.arange(amp_jm.shape[1])
+    m_j = (m_m[None, 1:] * amp_jm[:, 1:]).argmax(axis=1) + 1  # the slope's strongest mode
     peak_j = amp_jm[np.arange(len(y_j)), m_j]
     return {"y": y_j, "m": np.where(peak_j >= floor * a, m_j, 0), "amplitude": peak_j}
 

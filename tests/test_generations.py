@@ -70,3 +70,17 @@ def test_a_flat_edge_has_no_wavelength_and_cylinders_are_refused():
         gen.row_spectrum(cyl)
     with pytest.raises(aseleaf.InputError, match="min_rows must be a whole number ≥ 1, got 0"):
         gen.generations(_laid(*TWO), min_rows=0)
+
+
+def test_a_slow_undulation_does_not_hide_the_waves_on_it():
+    """Rows laid on 10 cos(2πx/λ) + 6 cos(10πx/λ): |d̂_1| is the largest, but the row has
+    five folds a period, and its slope's strongest mode is 5 (5·6 > 1·10)."""
+    at = aseleaf.strip(NX, NY, "1", period=float(NX), layers=2, origin="edge")
+    X = at.get_array("material")
+    pos = X.copy()
+    pos[:, 2] += (10 * np.cos(2 * np.pi * X[:, 0] / NX) + 6 * np.cos(10 * np.pi * X[:, 0] / NX))
+    at.positions = pos
+    _, amp_jm = gen.row_spectrum(at)
+    assert amp_jm[0, 1] == pytest.approx(10) and amp_jm[0, 5] == pytest.approx(6)
+    rows = gen.dominant_modes(at)
+    assert set(rows["m"]) == {5} and rows["amplitude"] == pytest.approx(6)

@@ -775,3 +775,36 @@ def test_a_point_hash_never_reads_as_a_number():
     h = point_hash(found)
     assert h == digest(found)[16:32] and not spec._reads_as_number(h)
     assert point_hash({"relax": {"seed": 0}}) == digest({"relax": {"seed": 0}})[:16]
+
+
+def test_remeasure_recomputes_a_rows_measures_from_its_state(tmp_path, capsys):
+    """A row whose measures are stale (here: tampered with) gets this version's back from its
+    stored state; lambda_min, which needs the Hessian, is kept; nothing is relaxed."""
+    from aseleaf.sweep import db as sweep_db
+
+    base = {**EDGE, "relax": {**EDGE["relax"], "steps": 300}}
+    path = tmp_path / "edge.toml"
+    path.write_text("\n".join(
+        [f"[{sec}]\n" + "\n".join(f"{k} = {_toml_value(v)}" for k, v in tab.items())
+         for sec, tab in base.items()])
+        + '\n[sweep]\nstability = true\ngrid = { "relax.seed" = [0] }\n')
+    sweep = load_sweep(path)
+    from aseleaf.sweep.point import run_point
+
+    r = run_point(sweep.points[0].config, stability=True)
+    db = sweep_db.connect(str(tmp_path / "r.db"))
+    row_id = sweep_db.write_result(db, sweep, sweep.points[0], r)
+    true_mode, lam = db.get(id=row_id).edge_mode, db.get(id=row_id).lambda_min
+    db.update(row_id, edge_mode=99, lambda_min=-7.0)
+    assert main(["sweep", str(path), "--db", str(tmp_path / "r.db"), "--remeasure",
+                 "--quiet"]) == 0
+    assert "1 of 1 points measured again" in capsys.readouterr().out
+    row = db.get(id=row_id)
+    assert row.edge_mode == true_mode and row.data["measures"]["edge_mode"] == true_mode
+    assert row.lambda_min == pytest.approx(lam) and row.energy == pytest.approx(r["energy"])
+
+
+def _toml_value(v):
+    import json as _json
+
+    return _json.dumps(v)

@@ -23,6 +23,9 @@ def add_arguments(parser) -> None:
                         help="where the points in flight checkpoint, so that a stopped sweep "
                              "resumes them (default: next to a SQLite --db, results.db -> "
                              "results.points/; none for PostgreSQL or --scheduler)")
+    parser.add_argument("--remeasure", action="store_true",
+                        help="relax nothing: measure the done rows again from their stored "
+                             "states with this version's measures (lambda_min kept)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or lines")
     parser.add_argument("--force", action="store_true",
                         help="run even a point whose memory estimate exceeds the memory available")
@@ -39,6 +42,12 @@ def run(args) -> int:
         raise InputError("--workers starts a local cluster; with --scheduler the cluster's "
                          "own workers run the points: give one of them")
     sweep = load_sweep(args.config, force=args.force)
+    if args.remeasure:
+        from ..sweep.run import remeasure
+
+        n = remeasure(sweep, args.db, progress=not args.quiet)
+        print(f"{sweep.name}: {n} of {len(sweep.points)} points measured again -> {args.db}")
+        return 0
     print(f"aseleaf sweep {sweep.name}: {len(sweep.points)} points over "
           f"{', '.join(sweep.keys)} -> {args.db}", file=sys.stderr, flush=True)
     report = run_sweep(sweep, args.db, workers=args.workers, scheduler=args.scheduler,

@@ -29,7 +29,8 @@ from typing import Any
 from ..errors import InputError
 from .spec import Point, Sweep, column
 
-__all__ = ["connect", "done_points", "write_result", "rows", "aggregate", "is_postgres"]
+__all__ = ["connect", "done_points", "write_result", "update_measures", "rows", "aggregate",
+           "is_postgres"]
 
 POSTGRES = ("postgresql://", "postgres://")
 
@@ -137,6 +138,17 @@ def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
         if old:  # after the write: ase.db's SQLite delete commits (its VACUUM) at once
             db.delete(old)
     return new
+
+
+def update_measures(db, row_id: int, measures: dict[str, Any]) -> None:
+    """Replace the measures of row ``row_id`` (its key-value pairs and data) with ``measures``,
+    in one transaction."""
+    row = db.get(id=row_id)
+    data = dict(row.data)
+    data["measures"] = json.loads(json.dumps(measures, default=str))
+    kvp = {k: v for k, v in ((k, _kv(v)) for k, v in _flat(measures).items()) if v is not None}
+    with db:
+        db.update(row_id, data=data, **kvp)
 
 
 def rows(db, query: str | None = None) -> list[dict[str, Any]]:

@@ -27,7 +27,7 @@ from .point import run_point
 from .spec import Sweep
 
 __all__ = ["worker_threads", "run_sweep", "SweepReport", "WORKER_ENV", "local_cluster",
-           "checkpoint_folder"]
+           "checkpoint_folder", "remeasure"]
 
 #: the environment of a local cluster's worker processes: one thread for Numba and BLAS
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
@@ -130,6 +130,32 @@ def run_sweep(sweep: Sweep, target: str, workers: int | None = None,
         folder.rmdir()
     report.wall_s = time.perf_counter() - t0
     return report
+
+
+def remeasure(sweep: Sweep, target: str, progress: bool | None = None) -> int:
+    """Measure again, from its stored state, every done row of ``sweep`` in TARGET.
+
+    For rows written before a measure changed (:func:`aseleaf.sweep.point.measures`):
+    the measures of the final state are recomputed with the current code and replace
+    the row's; those it cannot recompute from the state alone (``lambda_min`` and
+    ``minimum``, the trajectory-based onset of a cylinder) keep their values. The
+    rows' states, energies and stages are left alone. Returns the rows updated.
+    """
+    from ..loading import load
+    from .point import measures
+
+    db = sweep_db.connect(target, must_exist=True)
+    n = 0
+    for p in sweep.points:
+        row = next(iter(db.select(point=p.hash, status="done")), None)
+        if row is None:
+            continue
+        atoms = load(f"{target}@id={row.id}")
+        sweep_db.update_measures(db, row.id, {**row.data.get("measures", {}), **measures(atoms)})
+        n += 1
+        if progress:
+            print(f"remeasure: {n} rows ({p.label()})", file=sys.stderr, flush=True)
+    return n
 
 
 def _gather(client, db, sweep: Sweep, todo: list, report: SweepReport,

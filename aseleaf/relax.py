@@ -210,7 +210,7 @@ def relax(
         PreconLBFGS, BFGS of ASE; LeafLBFGS, LBFGSB, LeafNewton of
         :mod:`aseleaf.optimize`); ``maxstep`` is passed to it when given. The
         default, LeafLBFGS, reached fmax 1e-4 in the least time on the strip,
-        Fig. 1 and trumpet cases measured (README, "Speed"; SciPy's L-BFGS-B
+        Fig. 1 and trumpet cases measured (benchmarks/README.md; SciPy's L-BFGS-B
         takes fewer steps on some, each dearer); LeafNewton reaches tight
         tolerances (1e-8) in far fewer steps (docs/second_order.md).
     trajectory, traj_interval

@@ -8,7 +8,7 @@ ny, layers and seed (read from the row's stored config) and compares the
 ripples at fmax 1e-3 (``shallow_ripples`` / CSV ``ripples``), the onset
 count, the deep count and the fmax 1e-3 energy. It prints the points that
 differ and, per series, how many points are in the database and how many
-agree, so the README's flower numbers can be checked from the database.
+agree, so the flower numbers of docs/results.md can be checked from the database.
 """
 
 from __future__ import annotations

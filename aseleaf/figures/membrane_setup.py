@@ -80,7 +80,8 @@ class Setup:
     scale: float = 1.0
     stages: int = 24
     stage_steps: int = 1000
-    final_steps: int = 150_000  # the ramp start with contact took 98,728 after its stages (docs/results.md)
+    # the ramp start with contact took 98,728 steps after its stages (docs/results.md)
+    final_steps: int = 150_000
     traj_interval: int = 1000
     fmax: float = 1e-4
     # relax()'s default: to fmax 1e-4 in 25,647 steps (E = 28.496) from the waves start, where

@@ -1,5 +1,6 @@
 """The aseleaf command: relax and info, configs, and clean one-line errors (exit code 2)."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -147,29 +148,14 @@ def test_cli_subprocess_prints_no_traceback(tmp_path):
     assert p.stderr.count("\n") == 1 and p.stderr.startswith("aseleaf: error:")
 
 
-@pytest.fixture
-def tiny_membrane_setup():
-    """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,
-    24 × 8 atoms, two stages of 20 steps and 40 final steps, a frame every 10."""
-    from aseleaf.figures import membrane_setup as ms
-
-    def make(**changes):
-        kw = dict(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                  traj_interval=10,
-                  waves=(2, 1))
-        return ms.Setup(**{**kw, **changes})
-
-    return make
-
 
 @pytest.mark.slow
-def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch,
-                                                          tiny_membrane_setup):
+def test_paper_command_keeps_a_resumable_figure_resumable(tmp_path, capsys, monkeypatch):
     """`aseleaf paper Membrane_setup` twice: the second run resumes from the saved state."""
     from aseleaf import checkpoint
     from aseleaf.figures import membrane_setup as ms
 
-    tiny = tiny_membrane_setup(traj_interval=20)
+    tiny = dataclasses.replace(ms.TINY, traj_interval=20)
     monkeypatch.setattr(ms, "QUICK", tiny)
     args = ["paper", "Membrane_setup", "--quick", "--out", str(tmp_path)]
     assert main(args) == 0

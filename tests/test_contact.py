@@ -1,6 +1,7 @@
 """Self-contact (aseleaf.contact): forces, stress, invariances, the Verlet list, the API,
 configs, and the mesh's self-intersection check."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -427,25 +428,11 @@ def test_paper_contact_and_start_options(tmp_path, capsys):
     assert "start must be one of 'waves', 'ramp'" in capsys.readouterr().err
 
 
-@pytest.fixture
-def tiny_membrane_setup():
-    """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,
-    24 × 8 atoms, two stages of 20 steps and 40 final steps, a frame every 10."""
+
+def test_membrane_setup_with_contact(tmp_path):
     from aseleaf.figures import membrane_setup as ms
 
-    def make(**changes):
-        kw = dict(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                  traj_interval=10,
-                  waves=(2, 1))
-        return ms.Setup(**{**kw, **changes})
-
-    return make
-
-
-def test_membrane_setup_with_contact(tmp_path, tiny_membrane_setup):
-    from aseleaf.figures import membrane_setup as ms
-
-    setup = tiny_membrane_setup(contact=contact.resolve(True))
+    setup = dataclasses.replace(ms.TINY, contact=contact.resolve(True))
     summary = ms.make(tmp_path, setup=setup)
     assert summary["contact"] == contact.resolve(True)
     assert summary["energy"] == pytest.approx(summary["energy_energy2"]

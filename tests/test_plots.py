@@ -129,25 +129,10 @@ def test_convergence_needs_energies(tmp_path):
         plots.convergence(tmp_path / "missing.traj", tmp_path / "c.png")
 
 
-@pytest.fixture
-def tiny_membrane_setup():
-    """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,
-    24 × 8 atoms, two stages of 20 steps and 40 final steps, a frame every 10."""
-    from aseleaf.figures import membrane_setup as ms
-
-    def make(**changes):
-        kw = dict(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
-                  traj_interval=10,
-                  waves=(2, 1))
-        return ms.Setup(**{**kw, **changes})
-
-    return make
-
 
 @pytest.mark.parametrize("start, stages", [
     ("ramp", [1, 2]), pytest.param("waves", [2], marks=pytest.mark.slow)])
-def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages,
-                                                 tiny_membrane_setup):
+def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages):
     """A run stopped mid-stage resumes from the stage's checkpoint to the same end state.
 
     FIRE's state (velocities, time step) is in the checkpoint, so the resumed
@@ -156,7 +141,7 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
     from aseleaf import checkpoint
     from aseleaf.figures import membrane_setup as ms
 
-    setup = tiny_membrane_setup(fmax=1e-9, start=start)
+    setup = dataclasses.replace(ms.TINY, fmax=1e-9, start=start)
     whole, state = ms.run(tmp_path / "whole", setup)
     # the ramp: stage 1, then the final stage 2; waves: the final stage only
     assert state["steps"] == 40 + 20 * (len(stages) - 1) and state["done"]
@@ -225,13 +210,13 @@ def test_membrane_setup_schedule_ends_at_the_paper_metric():
     assert np.all(np.diff(ratios) > 0) and ratios[-1] == pytest.approx(full.ratio)
 
 
-def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tiny_membrane_setup):
+def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
     """A relax stopped by SIGINT/SIGTERM (result.interrupted) ends the run, state saved."""
     import dataclasses
 
     from aseleaf.figures import membrane_setup as ms
 
-    setup = tiny_membrane_setup(fmax=1e-9, start="ramp")
+    setup = dataclasses.replace(ms.TINY, fmax=1e-9, start="ramp")
     relax_module = sys.modules["aseleaf.relax"]  # what aseleaf.stages.run_stages calls
     real_relax = relax_module.relax
     calls = {"n": 0}

@@ -152,6 +152,9 @@ FULL = Setup()
 #: fast one 0.58 a high at the edge (measured), as the full run's does at fmax 1e-4
 QUICK = Setup(nx=120, ny=20, scale=1 / 3, stages=6, stage_steps=250, final_steps=1500,
               traj_interval=100, waves=(3, 1), optimizer="FIRE")
+#: a run small enough for a test: 24 × 8 atoms, two ramp stages of 20 steps, 40 final steps
+TINY = Setup(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
+             traj_interval=10, waves=(2, 1))
 
 
 def _stage_files(out: Path, setup: Setup, k: int) -> tuple[Path, Path]:

@@ -19,9 +19,9 @@ import numpy as np
 from ase import Atoms
 from ase.calculators.calculator import Calculator, PropertyNotImplementedError, all_changes
 
-from . import _kernels
-from .contact import Contact
-from .contact import resolve as _resolve_contact
+from . import kernels as _kernels
+from .contact.options import resolve as _resolve_contact
+from .contact.term import Contact
 from .errors import InputError
 from .lattice import Lattice, SheetSpec, build_lattice
 from .metric import from_dict

@@ -10,3 +10,7 @@ class InputError(ValueError):
 
 class RelaxDiverged(RuntimeError):
     """A relaxation that blew up; ``atoms`` has been put back at the last good state."""
+
+
+class MetricError(InputError):
+    """A metric that is malformed or not positive definite on the sheet (aseleaf.metric)."""

@@ -29,8 +29,8 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from ._kernels import nearest_bond
-from .contact import _u
+from .contact.term import _u
+from .kernels.nearest_image import nearest_bond
 
 __all__ = ["BondPattern", "BondHessian", "bond_hessian", "hessian", "hessian_with_cell",
            "frechet_hessian", "bond_pattern"]

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _kernels
+from . import kernels as _kernels
 from .errors import InputError
 from .metric import Metric, from_dict
 

@@ -40,8 +40,8 @@ from typing import Any
 import numpy as np
 from ase import Atoms
 
-from . import _kernels
 from .errors import InputError
+from .kernels.grid import unwrap
 from .lattice import Lattice, SheetSpec, material_positions, row_rest_lengths
 from .metric import Metric, from_dict, y_profile
 
@@ -446,7 +446,7 @@ def refine(atoms: Atoms, *, coarse: Atoms | str | None = None) -> np.ndarray:
         raise InputError("cannot refine: " + "; ".join(bad))
     cellx = float(coarse.cell[0, 0])
     pos = np.empty((len(coarse), 3))
-    _kernels.unwrap(np.ascontiguousarray(coarse.positions, dtype=float), np.asarray(
+    unwrap(np.ascontiguousarray(coarse.positions, dtype=float), np.asarray(
         coarse.cell[0], dtype=float), cs.nx, cs.ny, cs.layers, pos)
     at = _row_interpolator(cs, pos.reshape(cs.layers, cs.ny, cs.nx, 3), cellx)
     X_krc3 = lat.material_i3.reshape(spec.layers, spec.ny, spec.nx, 3)

@@ -12,13 +12,13 @@ beside it.
 √g_xx = 0.7 e^(−y/12) + 0.3 e^(−y/36), origin at the edge, period 49), best
 of many runs each:
 
-* *kernel*: the project's stencil (:func:`aseleaf._kernels.stencil_rows`) as
+* *kernel*: the project's stencil (:func:`aseleaf.kernels.stencil.stencil_rows`) as
   the calculator calls it, serial and on two threads;
 * *LeafCalculator*: ``atoms.get_forces()`` through ASE (its state copies and
   comparisons included);
 * *plain loop*: :func:`plain_loop`, one serial Numba pass over the
   (i, j, shift, rest²) arrays scattered into the gradient;
-* *NumPy*: :func:`aseleaf._kernels.energy_forces_numpy`;
+* *NumPy*: :func:`aseleaf.kernels.nearest_image.energy_forces_numpy`;
 * *copy*: :func:`copy_minimal`, a copy of the kernel's minimal bytes
   (positions in, forces out, the rest-length table).
 
@@ -124,9 +124,9 @@ class Kernels:
     """The project kernel (serial and threaded) and the baselines, on one sheet."""
 
     def __init__(self, at):
-        from aseleaf import _kernels
+        from aseleaf import kernels
 
-        self.k, self.at, self.calc = _kernels, at, at.calc
+        self.k, self.at, self.calc = kernels, at, at.calc
         at.get_forces()
         lat, s = self.calc.lattice, self.calc.lattice.spec
         self.lat, self.s = lat, s

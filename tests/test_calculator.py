@@ -7,8 +7,8 @@ from ase.calculators.calculator import PropertyNotImplementedError
 import aseleaf
 from aseleaf import continuum
 from aseleaf import metric as M
-from aseleaf._kernels import energy_forces_numpy
 from aseleaf.errors import InputError
+from aseleaf.kernels.nearest_image import energy_forces_numpy
 
 try:  # ase >= 3.24
     from ase.calculators.fd import calculate_numerical_forces, calculate_numerical_stress

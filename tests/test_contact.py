@@ -8,11 +8,12 @@ import pytest
 from ase.io import write
 
 import aseleaf
-from aseleaf import _kernels, contact, mesh
+from aseleaf import contact, mesh
 from aseleaf import metric as M
 from aseleaf.calculator import LeafCalculator
 from aseleaf.cli import main
 from aseleaf.errors import InputError
+from aseleaf.kernels.grid import unwrap
 
 try:  # ase >= 3.24
     from ase.calculators.fd import calculate_numerical_forces, calculate_numerical_stress
@@ -61,7 +62,7 @@ def brute_force_energy(at):
     c = np.asarray(at.cell[0]) if at.pbc[0] else np.zeros(3)
     P = at.positions.copy()
     if c @ c > 0:
-        _kernels.unwrap(at.positions, c, spec.nx, spec.ny, spec.layers, P)
+        unwrap(at.positions, c, spec.nx, spec.ny, spec.layers, P)
     images = range(-4, 5) if c @ c > 0 else [0]
     E = 0.0
     for i in range(len(P)):

@@ -1,11 +1,11 @@
-"""The stencil kernel equals the NumPy twin (_kernels.energy_forces_numpy) on random sheets."""
+"""The stencil kernel equals its NumPy twin (kernels.nearest_image) on random sheets."""
 
 import numpy as np
 import pytest
 
 import aseleaf
 from aseleaf import metric as M
-from aseleaf._kernels import energy_forces_numpy
+from aseleaf.kernels.nearest_image import energy_forces_numpy
 
 
 def _random_tensor(rng):

@@ -12,7 +12,7 @@ import numpy as np
 from ase.optimize.optimize import DEFAULT_MAX_STEPS, OptimizableAtoms, Optimizer
 from ase.utils.abc import Optimizable
 
-from .._kernels import max_norm2
+from ..kernels.arrays import max_norm2
 
 __all__ = ["OneCallOptimizer"]
 

@@ -11,7 +11,7 @@ import numpy as np
 from ase.optimize.optimize import Optimizer
 from numba import njit
 
-from .._kernels import max_norm2
+from ..kernels.arrays import max_norm2
 from .base import OneCallOptimizer
 
 __all__ = ["LeafLBFGS", "compact_weights"]

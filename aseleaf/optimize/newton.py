@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._kernels import max_norm2
+from ..kernels.arrays import max_norm2
 from .lbfgs import LeafLBFGS, _trial
 
 __all__ = ["LeafNewton", "DESCENTS"]

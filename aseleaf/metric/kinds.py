@@ -1,169 +1,25 @@
-"""Metrics g_αβ(x, y) imposed on a sheet (Eq. `energy2`).
+"""The metric classes, one per kind: g_αβ(x, y) of Eq. `energy2`'s rest lengths.
 
-A metric tells how long a material bond Δ should be: its rest length² is
-Δ·g·Δ, with g the 2×2 in-plane tensor (g_xx, g_xy, g_yy) and g_zz = 1 through
-the thickness. The sheet builders evaluate the metric once per bond, at the
-bond's midpoint in material coordinates (x, y), so rest lengths carry it.
-
-Most of the paper's metrics are diagonal with g_yy = 1 and √g_xx(y) only:
-
-* :class:`Linear` — √g0 (1 − y/R), Eq. `linear_metric`;
-* :class:`Exponentials` — Σ A_k exp(−y/ℓ_k), Fig. `Membrane_setup`;
-* :class:`Inverse` — 1/(1 + k y), Fig. `trumpet`;
-* :class:`Table` — tabulated (y, √g_xx) with a cubic spline;
-* :class:`Expression` — any √g_xx(x, y) written as text, parsed safely.
-
-:class:`Tensor` takes g_xx, g_xy, g_yy as expressions of (x, y). Every metric
-round-trips through :meth:`Metric.todict` / :func:`from_dict`, which is how a
-trajectory remembers it.
+:class:`Metric` is the base (a tensor g_xx, g_xy, g_yy of material (x, y) and
+its check); :class:`DiagonalMetric` the paper's usual g = diag(g_xx(y), 1).
+Each class sets ``kind``, the name :func:`aseleaf.metric.from_dict` knows it
+by, and round-trips through ``todict()``.
 """
 
 from __future__ import annotations
 
-import ast
 import math
-import warnings
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import MetricError
+from .expression import compile_expression, variables_of
 
-__all__ = [
-    "Metric",
-    "DiagonalMetric",
-    "Linear",
-    "Exponentials",
-    "EdgeStretch",
-    "Inverse",
-    "Table",
-    "Expression",
-    "Tensor",
-    "MetricError",
-    "parse",
-    "from_dict",
-    "YProfile",
-    "y_profile",
-    "ALLOWED_NAMES",
-]
+__all__ = ["Metric", "DiagonalMetric", "Linear", "Exponentials", "EdgeStretch", "Inverse",
+           "Table", "Expression", "Tensor"]
 
 
-class MetricError(InputError):
-    """A metric that is malformed or not positive definite on the sheet."""
-
-
-# ---------------------------------------------------------------------------
-# Safe expressions: a whitelisted AST walked into a numpy closure (never eval).
-# ---------------------------------------------------------------------------
-_FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
-    "exp": np.exp,
-    "log": np.log,
-    "sqrt": np.sqrt,
-    "sin": np.sin,
-    "cos": np.cos,
-    "tan": np.tan,
-    "tanh": np.tanh,
-    "cosh": np.cosh,
-    "sinh": np.sinh,
-    "abs": np.abs,
-}
-_CONSTANTS = {"pi": math.pi, "e": math.e}
-_VARIABLES = ("x", "y")
-ALLOWED_NAMES = tuple(sorted(_VARIABLES + tuple(_CONSTANTS) + tuple(_FUNCTIONS)))
-_BINARY = {
-    ast.Add: np.add,
-    ast.Sub: np.subtract,
-    ast.Mult: np.multiply,
-    ast.Div: np.divide,
-    ast.Pow: np.power,
-}
-_MAX_CHARS = 2000
-_MAX_NODES = 400
-
-Scalar = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-def compile_expression(text: str) -> Scalar:
-    """Compile an arithmetic expression of x and y into f(x, y) on arrays.
-
-    Allowed: numbers, ``x``, ``y``, ``pi``, ``e``, ``+ - * / **``, unary ±,
-    parentheses and the functions exp, log, sqrt, sin, cos, tan, tanh, cosh,
-    sinh, abs. Anything else (attributes, subscripts, other names, keyword
-    arguments, ...) is refused with a :class:`MetricError`; the text is
-    never passed to ``eval``.
-    """
-    if not isinstance(text, str):
-        raise MetricError(f"an expression must be a string, got {type(text).__name__}")
-    if len(text) > _MAX_CHARS:
-        raise MetricError(f"expression is {len(text)} characters long; at most {_MAX_CHARS}")
-    try:
-        with warnings.catch_warnings():  # "1if y else 2": Python's SyntaxWarning is ours to say
-            warnings.simplefilter("ignore", SyntaxWarning)
-            tree = ast.parse(text.strip(), mode="eval")
-    except SyntaxError as exc:
-        raise MetricError(f"cannot parse expression {text!r}: {exc.msg}") from None
-    n_nodes = sum(1 for _ in ast.walk(tree))
-    if n_nodes > _MAX_NODES:
-        raise MetricError(f"expression has {n_nodes} parts; at most {_MAX_NODES}")
-    return _compile_node(tree.body, text)
-
-
-def _compile_node(node: ast.AST, text: str) -> Scalar:
-    if isinstance(node, ast.Constant):
-        if isinstance(node.value, bool) or not isinstance(node.value, int | float):
-            raise MetricError(f"in {text!r}: only numbers are allowed as constants, "
-                              f"got {node.value!r}")
-        value = float(node.value)
-        return lambda x, y: np.full(np.broadcast(x, y).shape, value)
-    if isinstance(node, ast.Name):
-        if node.id == "x":
-            return lambda x, y: np.broadcast_to(np.asarray(x, float), np.broadcast(x, y).shape)
-        if node.id == "y":
-            return lambda x, y: np.broadcast_to(np.asarray(y, float), np.broadcast(x, y).shape)
-        if node.id in _CONSTANTS:
-            value = _CONSTANTS[node.id]
-            return lambda x, y: np.full(np.broadcast(x, y).shape, value)
-        raise MetricError(f"unknown name {node.id!r} in {text!r}; allowed names are "
-                          f"{', '.join(ALLOWED_NAMES)}")
-    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-        op = _BINARY[type(node.op)]
-        left, right = _compile_node(node.left, text), _compile_node(node.right, text)
-        return lambda x, y: op(left(x, y), right(x, y))
-    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
-        operand = _compile_node(node.operand, text)
-        if isinstance(node.op, ast.USub):
-            return lambda x, y: np.negative(operand(x, y))
-        return operand
-    if isinstance(node, ast.Call):
-        name = node.func.id if isinstance(node.func, ast.Name) else None
-        if name not in _FUNCTIONS:
-            shown = name if name is not None else ast.unparse(node.func)
-            raise MetricError(f"unknown function {shown!r} in {text!r}; allowed functions are "
-                              f"{', '.join(sorted(_FUNCTIONS))}")
-        if node.keywords or len(node.args) != 1:
-            raise MetricError(f"{name}() takes exactly one argument in {text!r}")
-        func, arg = _FUNCTIONS[name], _compile_node(node.args[0], text)
-        return lambda x, y: func(arg(x, y))
-    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.BitXor):
-        raise MetricError(f"'^' is not a power in {text!r}: use ** for powers (y**2, not y^2)")
-    raise MetricError(f"{type(node).__name__} is not allowed in a metric expression "
-                      f"({text!r}); use numbers, {', '.join(ALLOWED_NAMES)}, + - * / ** "
-                      "and parentheses")
-
-
-def _variables(text: str) -> set[str]:
-    """The variables (x, y) an expression that compiles uses."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SyntaxWarning)
-        tree = ast.parse(text.strip(), mode="eval")
-    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and n.id in _VARIABLES}
-
-
-# ---------------------------------------------------------------------------
-# Metric objects
-# ---------------------------------------------------------------------------
 def _first_bad(bad: np.ndarray, x, y) -> tuple[int, float, float]:
     """Flat index and material (x, y) of the first True in ``bad``."""
     k = int(np.flatnonzero(bad.ravel())[0])
@@ -627,7 +483,7 @@ class Expression(Metric):
     def __init__(self, sqrt_gxx: str):
         self.text = sqrt_gxx
         self._f = compile_expression(sqrt_gxx)
-        self.variables = _variables(sqrt_gxx)
+        self.variables = variables_of(sqrt_gxx)
 
     def sqrt_gxx(self, x, y):
         return self._f(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
@@ -685,7 +541,7 @@ class Tensor(Metric):
     def __init__(self, gxx: str = "1", gxy: str = "0", gyy: str = "1"):
         self.texts = {"gxx": str(gxx), "gxy": str(gxy), "gyy": str(gyy)}
         self._f = {k: compile_expression(v) for k, v in self.texts.items()}
-        self.variables = set().union(*(_variables(v) for v in self.texts.values()))
+        self.variables = set().union(*(variables_of(v) for v in self.texts.values()))
 
     def tensor(self, x, y):
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
@@ -694,156 +550,3 @@ class Tensor(Metric):
 
     def todict(self):
         return {"kind": self.kind, **self.texts}
-
-
-_KINDS: dict[str, type[Metric]] = {
-    cls.kind: cls for cls in (Linear, Exponentials, EdgeStretch, Inverse, Table, Expression,
-                              Tensor)
-}
-
-
-def parse(text: str) -> Expression:
-    r"""The metric √g_xx(x, y) = ``text``, g_xy = 0, g_yy = 1: an :class:`Expression`.
-
-    Parameters
-    ----------
-    text : str
-        An expression of x and y, e.g. ``"1 - y/63.66"`` (Eq. `linear_metric`
-        with √g0 = 1 and R = 200/π) or ``"1/(1 + y/2)"`` (Fig. `trumpet` b).
-
-    Returns
-    -------
-    Expression
-
-    Raises
-    ------
-    MetricError
-        If the text does not parse or uses a name outside :data:`ALLOWED_NAMES`.
-
-    Notes
-    -----
-    .. math::
-
-        \sqrt{g_{xx}(x, y)} = \texttt{text}(x, y).
-
-    ``aseleaf.strip`` and ``aseleaf.cylinder`` call this for a metric given as
-    a string.
-
-    Examples
-    --------
-    >>> float(parse("1 - y/63.66").sqrt_gxx(0.0, 63.66 / 2))
-    0.5
-    """
-    return Expression(text)
-
-
-def from_dict(spec: dict[str, Any] | Metric) -> Metric:
-    r"""Rebuild a metric from :meth:`Metric.todict` output or a config's ``[metric]`` table.
-
-    Parameters
-    ----------
-    spec : dict or Metric
-        ``{"kind": K, ...}`` with K one of linear, exponentials, inverse, table,
-        expression, tensor and the keyword arguments of that class
-        (``{"kind": "linear", "sqrt_g0": 1.0, "R": 63.66}``);
-        ``{"sqrt_gxx": "..."}`` without a kind is an expression;
-        ``{"kind": "table", "file": path}`` reads a two-column file. A Metric
-        is returned as it is.
-
-    Returns
-    -------
-    Metric
-
-    Raises
-    ------
-    MetricError
-        If ``spec`` is not a dict, has no kind and no sqrt_gxx, names an
-        unknown kind or unknown keys (the message lists the valid ones), or
-        the class refuses its values.
-
-    Notes
-    -----
-    The round trip ``from_dict(m.todict())`` gives a metric with the same
-    g_αβ(x, y) everywhere, which is how a trajectory remembers the metric of
-    Eq. `energy2`:
-
-    .. math::
-
-        g^{\text{rebuilt}}_{\alpha\beta}(x, y) = g_{\alpha\beta}(x, y).
-    """
-    if isinstance(spec, Metric):
-        return spec
-    if not isinstance(spec, dict):
-        raise MetricError(f"a metric is given as a table of keys, got {spec!r}")
-    spec = dict(spec)
-    kind = spec.pop("kind", "expression" if "sqrt_gxx" in spec else None)
-    if kind is None:
-        raise MetricError("the metric needs either sqrt_gxx = \"expression\" or kind = one of "
-                          f"{', '.join(sorted(_KINDS))}")
-    if not isinstance(kind, str) or kind not in _KINDS:
-        raise MetricError(f"unknown metric kind {kind!r}; valid kinds are "
-                          f"{', '.join(sorted(_KINDS))}")
-    if kind == "table" and "file" in spec:
-        if set(spec) != {"file"}:
-            raise MetricError("a table metric takes either file or y and sqrt_gxx, not both")
-        return Table.from_file(spec["file"])
-    cls = _KINDS[kind]
-    import inspect
-
-    allowed = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
-    unknown = sorted(set(spec) - set(allowed))
-    if unknown:
-        raise MetricError(f"unknown key(s) {', '.join(unknown)} for metric kind {kind!r}; "
-                          f"allowed keys are kind, {', '.join(allowed)}")
-    try:
-        return cls(**spec)
-    except TypeError as exc:
-        raise MetricError(f"metric kind {kind!r}: {exc}") from None
-
-
-@dataclass(frozen=True)
-class YProfile:
-    """√g_xx(y) and ∂√g_xx/∂y of a metric that depends on y alone, with g_xy = 0, g_yy = 1."""
-
-    sqrt_gxx: Callable[[np.ndarray], np.ndarray]
-    dsqrt_gxx: Callable[[np.ndarray], np.ndarray]
-
-
-def y_profile(metric: Metric | dict) -> YProfile:
-    """The √g_xx(y) profile of ``metric``, or a :class:`MetricError` saying why it has none.
-
-    Every :class:`DiagonalMetric` has one; an :class:`Expression` has one when
-    its text does not use x; a :class:`Tensor` when g_xx does not use x,
-    g_xy = 0 and g_yy = 1. Derivatives not known exactly are central
-    differences (step 1e-5·max(1, |y|)).
-    """
-    metric = from_dict(metric)
-    if isinstance(metric, DiagonalMetric):
-        return YProfile(metric.sqrt_gxx, metric.dsqrt_gxx)
-    if isinstance(metric, Expression) and "x" not in metric.variables:
-        def s(y):
-            y = np.asarray(y, dtype=float)
-            return np.broadcast_to(metric.sqrt_gxx(np.zeros_like(y), y), y.shape).astype(float)
-    elif (isinstance(metric, Tensor) and "x" not in metric.variables
-          and _is_constant(metric, "gxy", 0.0) and _is_constant(metric, "gyy", 1.0)):
-        def s(y):
-            y = np.asarray(y, dtype=float)
-            return np.sqrt(np.broadcast_to(metric.tensor(np.zeros_like(y), y)[0], y.shape))
-    else:
-        why = ("depends on x" if "x" in getattr(metric, "variables", ())
-               else "has g_xy ≠ 0 or g_yy ≠ 1")
-        raise MetricError(f"{metric.describe()} {why}; it is not a metric √g_xx(y) of y alone "
-                          "with g_xy = 0 and g_yy = 1")
-
-    def ds(y):
-        y = np.asarray(y, dtype=float)
-        h = 1e-5 * np.maximum(1.0, np.abs(y))
-        return (s(y + h) - s(y - h)) / (2 * h)
-
-    return YProfile(s, ds)
-
-
-def _is_constant(metric: Tensor, key: str, value: float) -> bool:
-    text = metric.texts[key]
-    return not _variables(text) and float(compile_expression(text)(np.array(0.0),
-                                                                   np.array(0.0))) == value

@@ -1,0 +1,90 @@
+"""The contact option: its parameters, their defaults in units of a, and their checks.
+
+``contact = true`` (or ``strip(..., contact=True)``) turns on the term of
+:mod:`aseleaf.contact.term` with :data:`DEFAULTS`, the lengths times the
+lattice spacing a; a table gives some of :data:`KEYS` and takes the rest from
+the defaults (:func:`resolve`). Why the defaults are what they are is told in
+:mod:`aseleaf.contact`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["ContactSpec", "DEFAULTS", "KEYS", "problems", "resolve"]
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """The contact term's parameters: r_c, s (×𝒦), m and the Verlet skin (lengths absolute;
+    the defaults are those of a = 1, the one place they are written)."""
+
+    radius: float = 1.0
+    stiffness: float = 1.0
+    exclusion: float = 4.0
+    skin: float = 0.5
+
+    def todict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+#: contact parameters and their defaults in units of the lattice spacing a (stiffness in 𝒦)
+DEFAULTS = ContactSpec().todict()
+KEYS = tuple(DEFAULTS)
+
+
+def _defaults(a: float) -> dict[str, float]:
+    """:data:`DEFAULTS` for lattice spacing a (the lengths × a)."""
+    return {k: v * (1.0 if k == "stiffness" else a) for k, v in DEFAULTS.items()}
+
+
+def problems(contact: Any, a: float = 1.0) -> list[str]:
+    """Every problem with a ``contact`` option (None, a bool or a dict of :data:`KEYS`).
+
+    Lengths must be finite and > 0 (the skin ≥ 0), the stiffness > 0, and the
+    radius below the exclusion.
+    """
+    if contact is None or isinstance(contact, bool):
+        return []
+    if not isinstance(contact, dict):
+        return [f"contact = {contact!r} must be true, false or a table of "
+                f"{', '.join(KEYS)}"]
+    out = [f"unknown key contact.{k}; valid keys are {', '.join(KEYS)}"
+           for k in sorted(set(contact) - set(KEYS), key=str)]
+    p = _defaults(a)
+    for k in KEYS:
+        v = contact.get(k, p[k])
+        ok = (not isinstance(v, bool) and isinstance(v, int | float | np.integer | np.floating)
+              and math.isfinite(v) and (v >= 0 if k == "skin" else v > 0))
+        if not ok:
+            unit = "𝒦" if k == "stiffness" else "a"
+            out.append(f"contact.{k} = {v!r} must be a finite number "
+                       f"{'≥ 0' if k == 'skin' else '> 0'} (default {DEFAULTS[k]:g} {unit})")
+        else:
+            p[k] = float(v)
+    if not out and not p["radius"] < p["exclusion"]:
+        out.append(f"contact.radius = {p['radius']:g} must be below contact.exclusion = "
+                   f"{p['exclusion']:g} (the rest distance beyond which pairs are repelled), "
+                   "or the sheet at rest would repel itself")
+    return out
+
+
+def resolve(contact: Any, a: float = 1.0) -> dict[str, float] | None:
+    """The contact parameters with defaults filled in (None for off); InputError if bad.
+
+    ``None`` or ``False``: off. ``True``: :data:`DEFAULTS` (lengths × a). A
+    dict: those keys, the rest from the defaults.
+    """
+    bad = problems(contact, a)
+    if bad:
+        raise InputError("; ".join(bad))
+    if contact is None or contact is False:
+        return None
+    given = {} if contact is True else contact
+    return ContactSpec(**{k: float(given.get(k, v)) for k, v in _defaults(a).items()}).todict()

@@ -439,3 +439,18 @@ def test_membrane_setup_with_contact(tmp_path, tiny_membrane_setup):
     assert {"overlaps", "self_intersections", "self_intersections_far"} <= set(summary)
     assert aseleaf.load(tmp_path / "Membrane_setup.traj").calc.parameters["contact"] == \
         contact.resolve(True)
+
+
+def test_the_contact_subpackage_keeps_the_module_names():
+    """aseleaf.contact, split into a subpackage, gives its modules' own objects under the old
+    names; the old module's private names resolve, with a DeprecationWarning, for one release."""
+    from aseleaf.contact import measures, options, search, term
+
+    assert contact.overlaps is measures.overlaps and contact.far_pairs is search.far_pairs
+    assert contact.Contact is term.Contact and contact.resolve is options.resolve
+    with pytest.warns(DeprecationWarning, match="aseleaf.contact.term._u"):
+        assert contact._u is term._u
+    with pytest.warns(DeprecationWarning, match="aseleaf.contact.search.lattice_blocks"):
+        assert contact._lattice_blocks is search.lattice_blocks
+    with pytest.raises(AttributeError):
+        _ = contact._no_such_name

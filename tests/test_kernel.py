@@ -127,3 +127,9 @@ def test_the_calculator_keeps_no_per_bond_array():
     arrays += [v for v in vars(at.calc.lattice).values() if isinstance(v, np.ndarray)]
     arrays += [v for d in (at.calc.__dict__.get("_scratch", {}),) for v in d.values()]
     assert all(len(a) < n_bonds for a in arrays)
+
+
+def test_the_old_kernels_name_still_imports_with_a_deprecation_warning(moved_module_warns):
+    """aseleaf._kernels moved to the aseleaf.kernels subpackage: for one release the old name
+    gives the same objects and one DeprecationWarning."""
+    assert moved_module_warns("aseleaf._kernels", "aseleaf.kernels", "aseleaf.kernels") == 1

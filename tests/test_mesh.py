@@ -7,6 +7,7 @@ import trimesh
 import aseleaf
 from aseleaf import mesh
 from aseleaf.errors import InputError
+from aseleaf.mesh.files import _arrays
 
 NX, NY = 9, 6
 
@@ -93,7 +94,7 @@ def test_mirrored_sheet_keeps_outward_normals():
     mirror = at.copy()
     mirror.calc = at.calc
     mirror.positions = mirror.positions * [1, -1, 1]  # a reflection turns the solid inside out
-    raw = trimesh.Trimesh(*mesh._arrays(mirror, closed=True)[:2], process=False)
+    raw = trimesh.Trimesh(*_arrays(mirror, closed=True)[:2], process=False)
     assert raw.volume < 0
     m = mesh.surface(mirror, closed=True, color_by=None)
     assert m.is_watertight and m.is_winding_consistent and m.volume > 0
@@ -205,3 +206,18 @@ def test_height_modes_of_a_pure_wave(m, amplitude):
     np.testing.assert_allclose(amp_jm[:, m], amplitude, rtol=1e-9)
     others = np.delete(amp_jm, m, axis=1)
     assert others.max() < 1e-9 * amplitude
+
+
+def test_the_mesh_subpackage_keeps_the_module_names():
+    """aseleaf.mesh, split into a subpackage, gives its modules' own objects under the old
+    names; the old module's private names resolve, with a DeprecationWarning, for one release."""
+    from aseleaf.mesh import files, grid, intersections, triangles
+
+    assert mesh.export is files.export and mesh.surface is files.surface
+    assert mesh.faces is grid.faces and mesh.self_intersections is intersections.self_intersections
+    with pytest.warns(DeprecationWarning, match="aseleaf.mesh.files._arrays"):
+        assert mesh._arrays is files._arrays
+    with pytest.warns(DeprecationWarning, match="aseleaf.mesh.triangles.tri_tri"):
+        assert mesh._tri_tri is triangles.tri_tri
+    with pytest.raises(AttributeError):
+        _ = mesh._no_such_name

@@ -161,3 +161,19 @@ def test_a_bad_expression_gives_one_error_and_no_python_warning():
         warnings.simplefilter("error")
         with pytest.raises(M.MetricError):
             M.parse("1if y else 2")
+
+
+def test_the_metric_subpackage_keeps_the_module_names():
+    """aseleaf.metric, split into a subpackage, gives its modules' own objects under the old
+    names; the old module's private names resolve, with a DeprecationWarning, for one release."""
+    from aseleaf.metric import expression, kinds, profile, registry
+
+    assert M.Exponentials is kinds.Exponentials and M.Tensor is kinds.Tensor
+    assert M.from_dict is registry.from_dict and M.parse is registry.parse
+    assert M.y_profile is profile.y_profile
+    assert M.compile_expression is expression.compile_expression
+    assert issubclass(M.MetricError, InputError)
+    with pytest.warns(DeprecationWarning, match="aseleaf.metric.registry.KINDS"):
+        assert M._KINDS is registry.KINDS
+    with pytest.raises(AttributeError):
+        _ = M._no_such_name

@@ -46,9 +46,9 @@ def far_pairs(model: Searched, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: 
 
     Counted once: i < j, or i = j with n > 0 (an atom and its own image).
     ``n`` is the image of j across cell[0] for these positions, unwrapped or not.
-    The search goes by blocks of the lattice (:meth:`aseleaf.contact.Contact.blocks`): a pair
-    of blocks farther apart in space than ``cutoff``, or all of whose atom
-    pairs are nearer than ``exclusion`` at rest, is skipped whole.
+    The search goes by blocks of the lattice (:meth:`aseleaf.contact.Contact.blocks`):
+    a pair of blocks farther apart in space than ``cutoff``, or all of whose
+    atom pairs are nearer than ``exclusion`` at rest, is skipped whole.
     """
     s = model.spec
     cellx_3 = np.asarray(cellx_3, dtype=np.float64)
@@ -76,7 +76,7 @@ def far_pairs(model: Searched, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: 
 
 
 def lattice_blocks(spec: SheetSpec, X_i3: np.ndarray, g_i3: np.ndarray,
-                    diameter: float) -> tuple[np.ndarray, ...]:
+                   diameter: float) -> tuple[np.ndarray, ...]:
     """The blocks of :meth:`aseleaf.contact.Contact.blocks`: runs of columns of rest
     diameter ≲ ``diameter``."""
     nl, ny, nx = spec.layers, spec.ny, spec.nx

@@ -24,7 +24,7 @@ __all__ = ["contact_report", "self_intersections", "rest_distances"]
 def contact_report(atoms: Atoms) -> dict[str, Any]:
     """How far a sheet passes through itself: its energy split into Eq. `energy2` and the
     self-contact term, :func:`aseleaf.contact.overlaps`, and :func:`self_intersections`,
-    all and those of triangles more than 4 a apart at rest (``_far``)."""
+    all and those of triangles more than 4 a apart at rest (``self_intersections_far``)."""
     from ..calculator import LeafCalculator
     from ..contact import overlaps
 

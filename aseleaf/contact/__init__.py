@@ -27,7 +27,8 @@ material distance, is what matters: on the far side of Fig. `Membrane_setup`
   outer layers, mid-surfaces 2t apart for two layers). It exceeds a/√3, the
   distance from a lattice triangle's centre to its corners, so every point of
   a layer is within r_c of one of its atoms: no atom passes through a layer
-  unrepelled. :func:`overlaps` counts pairs closer than 0.5 a, half of r_c.
+  unrepelled. :func:`overlaps` counts the atoms closer than 0.5 a, half of
+  r_c, to an atom far from them at rest.
 * ``stiffness`` s = 1: a pair pressed to just inside r_c = a is as stiff as a
   lattice bond (4𝒦a, E'' of Eq. `energy2` at rest), so contact forces are
   of the sheet's own size and the optimizers' step sizes still suit it.

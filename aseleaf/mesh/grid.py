@@ -5,7 +5,7 @@ counter-clockwise in material (x, y); vertices (:func:`vertices`) are the
 layers' mean (the mid-surface) or one layer's atoms, with column 0 repeated
 one period on for an x-periodic strip. Per-atom values map to the same
 vertices (:func:`vertex_values`), and the rows' heights to their Fourier
-modes (:func:`height_modes`). Numpy alone; the layout is told in
+modes (:func:`height_modes`). NumPy alone; the layout is told in
 :mod:`aseleaf.mesh`.
 """
 

@@ -37,7 +37,7 @@ class Metric:
     midpoint (x, y) in material coordinates (docs/conventions.md).
 
     Subclasses implement :meth:`tensor` and :meth:`todict` and set ``kind``,
-    the name :func:`from_dict` knows them by.
+    the name :func:`~aseleaf.metric.from_dict` knows them by.
 
     Raises
     ------
@@ -66,7 +66,8 @@ class Metric:
         raise NotImplementedError
 
     def todict(self) -> dict[str, Any]:
-        """JSON-friendly parameters, ``kind`` included; :func:`from_dict` rebuilds the metric."""
+        """JSON-friendly parameters, ``kind`` included; :func:`~aseleaf.metric.from_dict`
+        rebuilds the metric."""
         raise NotImplementedError
 
     def check(self, x: np.ndarray, y: np.ndarray) -> None:
@@ -457,8 +458,9 @@ class Expression(Metric):
         An arithmetic expression of the material coordinates x and y, e.g.
         ``"1 - y/63.66"`` or ``"0.7*exp(-y/12) + 0.3*exp(-y/36)"``. It may use
         numbers, ``x``, ``y``, ``pi``, ``e``, ``+ - * / **``, parentheses and the
-        functions of :data:`ALLOWED_NAMES`; see :func:`compile_expression`. It
-        is parsed into a closure once, never passed to ``eval``.
+        functions of :data:`~aseleaf.metric.ALLOWED_NAMES`; see
+        :func:`~aseleaf.metric.compile_expression`. It is parsed into a closure
+        once, never passed to ``eval``.
 
     Raises
     ------

@@ -39,7 +39,8 @@ def parse(text: str) -> Expression:
     Raises
     ------
     MetricError
-        If the text does not parse or uses a name outside :data:`ALLOWED_NAMES`.
+        If the text does not parse or uses a name outside
+        :data:`~aseleaf.metric.ALLOWED_NAMES`.
 
     Notes
     -----
@@ -64,8 +65,8 @@ def from_dict(spec: dict[str, Any] | Metric) -> Metric:
     Parameters
     ----------
     spec : dict or Metric
-        ``{"kind": K, ...}`` with K one of linear, exponentials, inverse, table,
-        expression, tensor and the keyword arguments of that class
+        ``{"kind": K, ...}`` with K one of :data:`KINDS` (linear, exponentials,
+        edge, inverse, table, expression, tensor) and the keyword arguments of that class
         (``{"kind": "linear", "sqrt_g0": 1.0, "R": 63.66}``);
         ``{"sqrt_gxx": "..."}`` without a kind is an expression;
         ``{"kind": "table", "file": path}`` reads a two-column file. A Metric

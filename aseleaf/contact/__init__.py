@@ -11,37 +11,12 @@ u_ij = x_j + n c − x_i (n the image across the x period c = cell[0]). Its
 value and first derivative vanish at |u| = r_c, so it is C¹ there; like
 Eq. `energy2` it is a polynomial in the positions (no square root).
 
-**Far apart at rest.** A pair is *far* when its rest distance
-D² = Δ·ḡ·Δ exceeds the exclusion m, with Δ the material vector (the nearest
-material image on a cylinder; the image that matches the deformed one on an
-x-periodic strip) and ḡ the mean of the metric at the two atoms (g_zz = 1).
-Bonded and nearby atoms are never far. The rest distance, not the bare
-material distance, is what matters: on the far side of Fig. `Membrane_setup`
-√g_xx = 0.08, so atoms 12 a apart in the material are 1 a apart at rest.
-
-**Defaults** (for lattice spacing a; two layers are t = a√(2/3) ≈ 0.82 a thick):
-
-* ``radius`` r_c = a, the nearest-neighbour distance: distant parts come no
-  closer than neighbouring atoms of the lattice, so two sheets pressed
-  together stack as the layers do (a layer spacing a√(2/3) between their
-  outer layers, mid-surfaces 2t apart for two layers). It exceeds a/√3, the
-  distance from a lattice triangle's centre to its corners, so every point of
-  a layer is within r_c of one of its atoms: no atom passes through a layer
-  unrepelled. :func:`overlaps` counts the atoms closer than 0.5 a, half of
-  r_c, to an atom far from them at rest.
-* ``stiffness`` s = 1: a pair pressed to just inside r_c = a is as stiff as a
-  lattice bond (4𝒦a, E'' of Eq. `energy2` at rest), so contact forces are
-  of the sheet's own size and the optimizers' step sizes still suit it.
-* ``exclusion`` m = 4a (the rest distance of :func:`overlaps`): beyond the
-  bonds (a), second neighbours (√3 a, 2a) and the pairs across the layers
-  (up to 2.2 a), and large enough that a bend brings no pair within r_c
-  unless the sheet folds back on itself: an arc of rest length 4a has a
-  chord ≥ a down to a bending radius of 0.81 a, the sheet's thickness.
-* ``skin`` 0.5 a of the Verlet list (below).
-
-**Neighbour search.** A Verlet list in two levels (:mod:`aseleaf.contact.term`)
-over the far pairs found in O(N) by blocks of the lattice in a hashed cell
-list (:mod:`aseleaf.contact.search`).
+A pair is *far* when its rest distance D = √(Δ·ḡ·Δ) exceeds the exclusion m
+(:mod:`aseleaf.contact.search`); the parameters r_c, s, m and the Verlet
+skin, and why their defaults are what they are, are told in
+:mod:`aseleaf.contact.options`. The pairs are kept in a Verlet list in two
+levels (:mod:`aseleaf.contact.term`) over the far pairs found in O(N) by
+blocks of the lattice in a hashed cell list (:mod:`aseleaf.contact.search`).
 
 The subpackage's modules, whose public names are all re-exported here:
 

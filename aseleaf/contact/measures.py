@@ -23,7 +23,8 @@ __all__ = ["overlaps", "overlapping"]
 
 def overlaps(atoms: Atoms, distance: float = 0.5, material_distance: float = 4.0) -> int:
     """The number of atoms within ``distance`` of an atom more than ``material_distance`` away
-    at rest (the rest distance D of this module's docstring, the material distance where g = 1).
+    at rest (the rest distance D of :mod:`aseleaf.contact.search`, the material distance where
+    g = 1).
 
     ``atoms`` is an aseleaf sheet (its LeafCalculator carries the sheet and metric).
     """

@@ -3,8 +3,27 @@
 ``contact = true`` (or ``strip(..., contact=True)``) turns on the term of
 :mod:`aseleaf.contact.term` with :data:`DEFAULTS`, the lengths times the
 lattice spacing a; a table gives some of :data:`KEYS` and takes the rest from
-the defaults (:func:`resolve`). Why the defaults are what they are is told in
-:mod:`aseleaf.contact`.
+the defaults (:func:`resolve`).
+
+**Defaults** (for lattice spacing a; two layers are t = a√(2/3) ≈ 0.82 a thick):
+
+* ``radius`` r_c = a, the nearest-neighbour distance: distant parts come no
+  closer than neighbouring atoms of the lattice, so two sheets pressed
+  together stack as the layers do (a layer spacing a√(2/3) between their
+  outer layers, mid-surfaces 2t apart for two layers). It exceeds a/√3, the
+  distance from a lattice triangle's centre to its corners, so every point of
+  a layer is within r_c of one of its atoms: no atom passes through a layer
+  unrepelled. :func:`~aseleaf.contact.overlaps` counts the atoms closer than
+  0.5 a, half of r_c, to an atom far from them at rest.
+* ``stiffness`` s = 1: a pair pressed to just inside r_c = a is as stiff as a
+  lattice bond (4𝒦a, E'' of Eq. `energy2` at rest), so contact forces are
+  of the sheet's own size and the optimizers' step sizes still suit it.
+* ``exclusion`` m = 4a (the rest distance of :func:`~aseleaf.contact.overlaps`):
+  beyond the bonds (a), second neighbours (√3 a, 2a) and the pairs across the
+  layers (up to 2.2 a), and large enough that a bend brings no pair within r_c
+  unless the sheet folds back on itself: an arc of rest length 4a has a
+  chord ≥ a down to a bending radius of 0.81 a, the sheet's thickness.
+* ``skin`` 0.5 a of the Verlet list (:mod:`aseleaf.contact.term`).
 """
 
 from __future__ import annotations

@@ -1,14 +1,22 @@
 """The far-pair search: atoms close in space and far apart at rest, found by blocks and cells.
 
-:func:`far_pairs` finds every pair closer than a cutoff in space whose rest
-distance D = √(Δ·ḡ·Δ) exceeds the exclusion, in O(N). Runs of columns of one
-row, all layers, make the *blocks* of the lattice (:func:`lattice_blocks`),
-each of rest diameter below (exclusion − cutoff)/2; the blocks go into a cell
-list kept in a hash table (any shape, however spread out), and pairs of
-neighbouring blocks whose boxes are apart, or all of whose atom pairs are near
-at rest, are skipped whole, so atoms are looked at only where the sheet comes
-back on itself. Periodic strips are searched in the frame of cell[0], each
-block folded into one period whole, so any period works.
+A pair is *far* when its rest distance D² = Δ·ḡ·Δ exceeds the exclusion m,
+with Δ the material vector (the nearest material image on a cylinder; the
+image that matches the deformed one on an x-periodic strip) and ḡ the mean of
+the metric at the two atoms (g_zz = 1). Bonded and nearby atoms are never far.
+The rest distance, not the bare material distance, is what matters: on the far
+side of Fig. `Membrane_setup` √g_xx = 0.08, so atoms 12 a apart in the
+material are 1 a apart at rest.
+
+:func:`far_pairs` finds the far pairs closer than a cutoff in space, in O(N).
+Runs of columns of one row, all layers, make the *blocks* of the lattice
+(:func:`lattice_blocks`), each of rest diameter below (exclusion − cutoff)/2;
+the blocks go into a cell list kept in a hash table (any shape, however spread
+out), and pairs of neighbouring blocks whose boxes are apart, or all of whose
+atom pairs are near at rest, are skipped whole, so atoms are looked at only
+where the sheet comes back on itself. Periodic strips are searched in the
+frame of cell[0], each block folded into one period whole, so any period
+works.
 
 Material x comes in three modes: free ends (:data:`FREE`), periodic with a
 cell (:data:`CELL`, image n in space is image n in material) and a closed

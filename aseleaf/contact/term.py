@@ -27,7 +27,7 @@ from .search import CLOSED, FREE, far_pairs, lattice_blocks
 
 __all__ = ["Contact", "INNER"]
 
-#: the working list's skin as a fraction of the searched list's (module docstring)
+#: the working list's skin as a fraction of the searched list's (this module's docstring)
 INNER = 0.25
 
 

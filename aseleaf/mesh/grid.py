@@ -1,12 +1,37 @@
 """The mesh's vertex grid and faces: the lattice's own triangles, one vertex per grid point.
 
-Faces (:func:`faces`) are two triangles per column between rows j and j + 1,
-counter-clockwise in material (x, y); vertices (:func:`vertices`) are the
-layers' mean (the mid-surface) or one layer's atoms, with column 0 repeated
-one period on for an x-periodic strip. Per-atom values map to the same
-vertices (:func:`vertex_values`), and the rows' heights to their Fourier
-modes (:func:`height_modes`). NumPy alone; the layout is told in
-:mod:`aseleaf.mesh`.
+:func:`grid_shape`, :func:`faces`, :func:`vertices`, :func:`vertex_values`
+(per-atom values on the same vertices) and :func:`height_modes` (the rows'
+heights as Fourier modes), in NumPy alone (trimesh is imported by
+:mod:`aseleaf.mesh.files` only).
+
+The mesh is triangulated from the lattice's own triangles (Sec. III): in
+layer 0 the atoms of rows j and j+1 (row j offset by 0.5·(j mod 2) a in x)
+form two triangles per column, counter-clockwise in material (x, y), so every
+face normal points along material +z, from layer 0 towards the top layer.
+
+Mid-surface. The layers of an hcp stack have the same index structure
+(atom (i, j) of layer k sits at material (x_i + 0.5(j mod 2), y_j + (k mod 2)/√3,
+z_k)), so a vertex is the mean of the atoms (i, j) of every layer: for two
+layers the midpoint of the bond joining atom (i, j) of layer 0 to atom (i, j)
+of layer 1. Its material point is (x_ij, y_j + a/(2√3), 0), on the material
+mid-plane z = 0 at every vertex, edges included (no extrapolation needed),
+and the mesh has the layer's own triangles. Per-vertex values (energies,
+heights, any per-atom array) are averaged over the layers the same way.
+
+Periodic x. A strip that is x-periodic (period λ = cell[0,0]) is unrolled
+over one whole period: column 0 is repeated as an extra column nx, shifted
+by cell[0] (positions are never wrapped: bonds across the boundary carry
+their shift, see :mod:`aseleaf.lattice`), so the seam triangles are there,
+unstretched, and copies translated by cell[0] tile without gaps. A cylinder
+closes its seam instead: column nx − 1 is joined to column 0.
+
+Counts (``nx``, ``ny`` of the sheet; p = 1 for an x-periodic strip, else 0;
+c = 1 for a cylinder): the mid-surface has ny·(nx + p) vertices and
+2(ny − 1)(nx − 1 + p + c) faces. ``closed=True`` doubles both (layer 0 and the
+top layer) and adds two wall faces per boundary edge, 2(nx − 1 + p) + 2(ny − 1)
+edges for a strip and 2·nx for a cylinder; the solid is watertight with
+outward normals (positive volume).
 """
 
 from __future__ import annotations

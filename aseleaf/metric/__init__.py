@@ -5,18 +5,13 @@ A metric tells how long a material bond Δ should be: its rest length² is
 the thickness. The sheet builders evaluate the metric once per bond, at the
 bond's midpoint in material coordinates (x, y), so rest lengths carry it.
 
-Most of the paper's metrics are diagonal with g_yy = 1 and √g_xx(y) only:
-
-* :class:`Linear` — √g0 (1 − y/R), Eq. `linear_metric`;
-* :class:`Exponentials` — Σ A_k exp(−y/ℓ_k), Fig. `Membrane_setup`;
-* :class:`EdgeStretch` — 1 + (s − 1) exp(−y/ℓ), the edge metrics of examples/edge_scaling;
-* :class:`Inverse` — 1/(1 + k y), Fig. `trumpet`;
-* :class:`Table` — tabulated (y, √g_xx) with a cubic spline;
-* :class:`Expression` — any √g_xx(x, y) written as text, parsed safely.
-
-:class:`Tensor` takes g_xx, g_xy, g_yy as expressions of (x, y). Every metric
-round-trips through :meth:`Metric.todict` / :func:`from_dict`, which is how a
-trajectory remembers it.
+Most of the paper's metrics are diagonal with g_yy = 1 and √g_xx(y) only
+(:class:`Linear`, :class:`Exponentials`, :class:`EdgeStretch`,
+:class:`Inverse`, :class:`Table`; :mod:`aseleaf.metric.kinds` lists them
+with their equations and figures); :class:`Expression` takes any √g_xx(x, y)
+as text and :class:`Tensor` g_xx, g_xy, g_yy. Every metric round-trips
+through :meth:`Metric.todict` / :func:`from_dict`, which is how a trajectory
+remembers it.
 
 The subpackage's modules, whose names are all re-exported here:
 

@@ -3,7 +3,18 @@
 :class:`Metric` is the base (a tensor g_xx, g_xy, g_yy of material (x, y) and
 its check); :class:`DiagonalMetric` the paper's usual g = diag(g_xx(y), 1).
 Each class sets ``kind``, the name :func:`aseleaf.metric.from_dict` knows it
-by, and round-trips through ``todict()``.
+by, and round-trips through ``todict()``: a trajectory remembers its metric so.
+
+Most of the paper's metrics are diagonal with g_yy = 1 and √g_xx(y) only:
+
+* :class:`Linear` — √g0 (1 − y/R), Eq. `linear_metric`;
+* :class:`Exponentials` — Σ A_k exp(−y/ℓ_k), Fig. `Membrane_setup`;
+* :class:`EdgeStretch` — 1 + (s − 1) exp(−y/ℓ), the edges of examples/edge_scaling;
+* :class:`Inverse` — 1/(1 + k y), Fig. `trumpet`;
+* :class:`Table` — tabulated (y, √g_xx) with a cubic spline;
+* :class:`Expression` — any √g_xx(x, y) written as text, parsed safely.
+
+:class:`Tensor` takes g_xx, g_xy, g_yy as expressions of (x, y).
 """
 
 from __future__ import annotations

@@ -306,10 +306,11 @@ def stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, force
     """Rows r0…r1−1 of every layer: forces ×scale.
 
     out[0] += Σ d² over the bond ends of these atoms (2× their share of Σ_b d²),
-    out[1] = max(out[1], max |u|²/r²), out[2] = max(out[2], max |u|² of the
-    columns 1…nx−2). No nearest image: valid while every |u| < |cell[0]|/2,
-    which out[2] < |cell[0]|²/4 shows (every atom has a bond to one of those
-    columns). Free ends (columns 0 and nx − 1) go by :func:`atom_sums`.
+    out[1] = max(out[1], max |u|²/r²), out[2] = max(out[2], max |u|² over the
+    columns the stencil takes: all of them when periodic, 1…nx−2 otherwise).
+    No nearest image: valid while every |u| < |cell[0]|/2, which
+    out[2] < |cell[0]|²/4 shows. The free ends of a sheet that is not periodic
+    (columns 0 and nx − 1) go by :func:`atom_sums`.
     """
     c0, c1 = (0, nx) if periodic else (1, nx - 1)
     st = np.empty(12, dtype=np.int64)

@@ -1,6 +1,7 @@
 """aseleaf.plots, and the Membrane_setup run behind its figure: images written and non-empty."""
 
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -128,6 +129,21 @@ def test_convergence_needs_energies(tmp_path):
         plots.convergence(tmp_path / "missing.traj", tmp_path / "c.png")
 
 
+@pytest.fixture
+def tiny_membrane_setup():
+    """``tiny_membrane_setup(**changes)``: a Membrane_setup run small enough for a test,
+    24 × 8 atoms, two stages of 20 steps and 40 final steps, a frame every 10."""
+    from aseleaf.figures import membrane_setup as ms
+
+    def make(**changes):
+        kw = dict(nx=24, ny=8, scale=1 / 6, stages=2, stage_steps=20, final_steps=40,
+                  traj_interval=10,
+                  waves=(2, 1))
+        return ms.Setup(**{**kw, **changes})
+
+    return make
+
+
 @pytest.mark.parametrize("start, stages", [
     ("ramp", [1, 2]), pytest.param("waves", [2], marks=pytest.mark.slow)])
 def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages,
@@ -147,7 +163,8 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
     assert [h["stage"] for h in state["history"]] == stages
     assert [row[0] for row in state["log"]][-1] == state["steps"]
 
-    real_relax = aseleaf.relax
+    relax_module = sys.modules["aseleaf.relax"]  # what aseleaf.stages.run_stages calls
+    real_relax = relax_module.relax
 
     def dying_relax(atoms, **kwargs):  # killed after step 10 of the final stage
         if kwargs["checkpoint"].name == "Membrane_setup.npz":
@@ -155,10 +172,10 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
             raise KeyboardInterrupt
         return real_relax(atoms, **kwargs)
 
-    monkeypatch.setattr(aseleaf, "relax", dying_relax)
+    monkeypatch.setattr(relax_module, "relax", dying_relax)
     with pytest.raises(KeyboardInterrupt):
         ms.run(tmp_path / "cut", setup)
-    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    monkeypatch.setattr(relax_module, "relax", real_relax)
     saved = checkpoint.load(tmp_path / "cut" / "Membrane_setup.npz")
     assert saved["step"] == 10
     resumed, state2 = ms.run(tmp_path / "cut", setup)
@@ -215,7 +232,8 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tin
     from aseleaf.figures import membrane_setup as ms
 
     setup = tiny_membrane_setup(fmax=1e-9, start="ramp")
-    real_relax = aseleaf.relax
+    relax_module = sys.modules["aseleaf.relax"]  # what aseleaf.stages.run_stages calls
+    real_relax = relax_module.relax
     calls = {"n": 0}
 
     def signalled_relax(*args, **kwargs):
@@ -223,11 +241,11 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tin
         r = real_relax(*args, **kwargs)
         return dataclasses.replace(r, interrupted=True) if calls["n"] == 1 else r
 
-    monkeypatch.setattr(aseleaf, "relax", signalled_relax)
+    monkeypatch.setattr(relax_module, "relax", signalled_relax)
     with pytest.raises(KeyboardInterrupt, match="saved at step 20"):
         ms.run(tmp_path, setup)
     assert calls["n"] == 1  # no second stage after the signal
-    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    monkeypatch.setattr(relax_module, "relax", real_relax)
     _, state = ms.run(tmp_path, setup)
     assert state["done"] and state["steps"] == 60
 

@@ -32,6 +32,7 @@ from .optimize import registry as optimizers
 from .optimize.registry import BFGS_MAX_ATOMS
 from .run import MAX_STRETCH, Run
 from .settings import SETTING, RelaxSettings, resolve
+from .settings import names as setting_names
 
 __all__ = ["OPTIMIZER_NAMES", "INITIALS", "RelaxResult", "RelaxDiverged", "RelaxSettings",
            "relax", "initial_positions", "BFGS_MAX_ATOMS", "MAX_STRETCH"]
@@ -258,11 +259,7 @@ def relax(
 
     from .warmup import compile_kernels
 
-    s = resolve(settings, fmax=fmax, steps=steps, optimizer=optimizer, free_period=free_period,
-                initial=initial, seed=seed, noise=noise, start_options=start_options,
-                maxstep=maxstep, traj_interval=traj_interval,
-                checkpoint_interval=checkpoint_interval,
-                checkpoint_seconds=checkpoint_seconds, escape=escape)
+    s = resolve(settings, **{k: v for k, v in locals().items() if k in setting_names()})
     fmax, steps, optimizer, free_period, maxstep = (s.fmax, s.steps, s.optimizer,
                                                     s.free_period, s.maxstep)
     _check_arguments(atoms, fmax, steps, optimizer, free_period, checkpoint, resume)
@@ -286,16 +283,21 @@ def relax(
             checkpoint_seconds=s.checkpoint_seconds, meta=run_meta, progress=progress,
             handle_signals=handle_signals, maxstep=maxstep, saved=saved, started=t0) as run:
         run.loop(fmax)
-    wall_s = time.perf_counter() - t0
-    result = RelaxResult(
+    result = _result(atoms, opt, run, time.perf_counter() - t0, optimizer, label)
+    return (_escape(result, fmax, steps, optimizer, progress, handle_signals) if s.escape
+            else result)
+
+
+def _result(atoms: Atoms, opt, run: Run, wall_s: float, optimizer: str, label: str
+            ) -> RelaxResult:
+    """The RelaxResult of a finished loop."""
+    return RelaxResult(
         energy=float(atoms.get_potential_energy()), fmax=_fmax(atoms.get_forces()),
         steps=int(opt.nsteps), converged=run.converged, wall_s=wall_s,
         period=float(atoms.cell[0, 0]) if atoms.pbc[0] else None, n_atoms=len(atoms),
         n_bonds=atoms.calc.lattice.n_bonds, optimizer=optimizer, initial=label,
         interrupted=run.stop.requested, atoms=atoms, history=run.history,
         wall_s_total=run.wall_before + wall_s)
-    return (_escape(result, fmax, steps, optimizer, progress, handle_signals) if s.escape
-            else result)
 
 
 #: the most saddles ``relax(..., escape=True)`` steps off before it gives up

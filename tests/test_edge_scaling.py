@@ -33,11 +33,20 @@ def test_m_star_is_the_vertex_of_the_parabola_through_the_lowest_three(analyse):
     assert math.isnan(analyse.m_star([{"edge_mode": 0, "energy": 1.0}]))
 
 
+def test_the_cascade_is_the_generations_while_the_wave_number_falls(analyse):
+    assert analyse._cascade([8, 4, 2]) == [8, 4, 2]
+    assert analyse._cascade([3, 2, 4]) == [3, 2]
+    assert analyse._cascade([5, 5, 1]) == [5] and analyse._cascade([]) == []
+
+
 def test_fit_recovers_known_exponents(analyse):
-    table = [{"t": t, "ell": ell, "s": s, "box": 32, "lambda_star":
+    table = [{"t": t, "ell": ell, "s": s, "box": 32, "box_limited": False, "lambda_star":
               3.0 * t**0.4 * ell**0.6 * s**-1.0} for t in (0.8, 1.3, 2.8) for ell in (2, 8)
              for s in (1.5, 3.0)]
-    table.append({"t": 1.0, "ell": 4.0, "s": 2.0, "box": 64, "lambda_star": 1e6})  # not fitted
+    table.append({"t": 1.0, "ell": 4.0, "s": 2.0, "box": 64, "box_limited": False,
+                  "lambda_star": 1e6})  # another box: not fitted
+    table.append({"t": 1.0, "ell": 4.0, "s": 2.0, "box": 32, "box_limited": True,
+                  "lambda_star": 1e6})  # one wave a period: the box's λ, not fitted
     f = analyse.fit(table)
     assert (f["alpha"], f["beta"], f["gamma"]) == pytest.approx((0.4, 0.6, -1.0), abs=1e-10)
     assert f["points"] == 12 and math.exp(f["c"]) == pytest.approx(3.0)

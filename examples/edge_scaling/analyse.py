@@ -7,6 +7,8 @@ point this takes
 
 * the lowest state: the row of lowest energy, its edge mode m and λ_edge = λ/m
   (λ the period), flagged when λ_min of its Hessian is negative (a saddle);
+* box-limited: the lowest state has one wave a period (or none), so its λ is
+  the period's, a lower bound, and the point is left out of the fits;
 * λ*: E(m), the lowest energy among the rows ending with m waves at the edge,
   has a discrete minimum at m₀; a parabola through m₀ − 1, m₀, m₀ + 1 puts the
   minimum at m* and λ* = λ/m* (λ* = λ_edge when a neighbour is missing).
@@ -90,6 +92,8 @@ def point_table(points: dict[tuple, list[dict]]) -> list[dict]:
             "layers": layers, "t": thickness(layers), "ell": ell, "s": s, "box": box,
             "starts": len(rows),
             "period": period, "m_edge": best["edge_mode"],
+            # one wave a period or none: λ is the box's (a lower bound), not the sheet's
+            "box_limited": best["edge_mode"] <= 1,
             "lambda_edge": best.get("edge_wavelength"), "m_star": ms,
             "lambda_star": period / ms if ms > 0 else math.nan,
             "lambda_paper": 4 * math.pi * ell / s, "energy": best["energy"],
@@ -107,8 +111,9 @@ def point_table(points: dict[tuple, list[dict]]) -> list[dict]:
 
 def fit(table: list[dict], key: str = "lambda_star") -> dict:
     """Least-squares log λ = c + α log t + β log ℓ + γ log s over the points of period
-    :data:`BOX`·ℓ."""
-    rows = [r for r in table if r["box"] == BOX and r[key] is not None and np.isfinite(r[key])]
+    :data:`BOX`·ℓ whose lowest state has at least two waves a period (not box-limited)."""
+    rows = [r for r in table if r["box"] == BOX and not r["box_limited"]
+            and r[key] is not None and np.isfinite(r[key])]
     X = np.array([[1.0, math.log(r["t"]), math.log(r["ell"]), math.log(r["s"])] for r in rows])
     y = np.log([r[key] for r in rows])
     coef, *_ = np.linalg.lstsq(X, y, rcond=None)
@@ -133,14 +138,26 @@ def bootstrap(points: dict[tuple, list[dict]], n: int = BOOTSTRAPS, seed: int = 
             for i, name in enumerate(("alpha", "beta", "gamma"))}
 
 
+def _cascade(modes: list[int]) -> list[int]:
+    """The generations from the edge while the wave number falls (a cascade coarsens
+    inwards; a rise near the far side, a free edge, ends it)."""
+    out = modes[:1]
+    for m in modes[1:]:
+        if m >= out[-1]:
+            break
+        out.append(m)
+    return out
+
+
 def generation_ratios(table: list[dict]) -> list[dict]:
     out = []
     for r in table:
-        gens = [m for m in r["generations"] if m > 0]
+        gens = _cascade([m for m in r["generations"] if m > 0])
         if len(gens) >= 2:
             out.append({"layers": r["layers"], "ell": r["ell"], "s": r["s"], "modes": gens,
                         "ratios": [a / b for a, b in zip(gens, gens[1:], strict=False)],
-                        "transitions_over_ell": [y / r["ell"] for y in r["transitions"]]})
+                        "transitions_over_ell": [y / r["ell"]
+                                                 for y in r["transitions"][:len(gens) - 1]]})
     return out
 
 
@@ -249,10 +266,11 @@ def main(argv=None) -> int:
         w.writerows(table)
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
     print(f"{len(table)} points, {summary['rows']} rows")
-    print("layers   t      ell   s    m_edge lambda_edge  m*     lambda*  4pi ell/s  bend  saddle"
-          "  generations")
+    print("layers   t      ell   s    box m_edge lambda_edge  m*     lambda*  4pi ell/s  bend  "
+          "saddle  generations")
     for r in table:
-        print(f"{r['layers']:>4} {r['t']:7.4f} {r['ell']:5g} {r['s']:4g} {r['m_edge']:6d} "
+        print(f"{r['layers']:>4} {r['t']:7.4f} {r['ell']:5g} {r['s']:4g} {r['box']:4d} "
+              f"{r['m_edge']:6d}{'*' if r['box_limited'] else ' '}"
               f"{(r['lambda_edge'] or math.nan):10.2f} {r['m_star']:6.2f} {r['lambda_star']:9.2f}"
               f" {r['lambda_paper']:9.2f} {r['E_bending_fraction']:5.2f} {str(r['saddle']):>6}"
               f"  {r['generations']}")

@@ -53,8 +53,9 @@ def connect(target: str | Path, must_exist: bool = False):
             db = ase_connect(target)
             db.count()
         except ImportError as exc:
-            raise InputError(f"--db {target!r} needs ase-db-backends and psycopg2-binary "
-                             f"(installed with aseleaf): {exc}") from None
+            raise InputError(f"--db {target!r} needs ase.db's PostgreSQL backend: pip install "
+                             f"'aseleaf[postgres]' (ase-db-backends, psycopg2-binary); {exc}"
+                             ) from None
         except Exception as exc:  # psycopg2.OperationalError and kin
             raise InputError(f"cannot reach the PostgreSQL database {target!r}: "
                              f"{' '.join(str(exc).split())}") from None

@@ -98,6 +98,17 @@ def checkpoint_folder(target: str, scheduler: str | None = None) -> Path | None:
     return Path(target).with_suffix(".points")
 
 
+def require_dask() -> None:
+    """An :class:`InputError` naming the extra to install when Dask is missing."""
+    import importlib.util
+
+    from ..errors import InputError
+
+    if importlib.util.find_spec("distributed") is None:
+        raise InputError("aseleaf sweep runs its points on Dask: pip install 'aseleaf[sweep]' "
+                         "(dask[distributed])")
+
+
 def run_sweep(sweep: Sweep, target: str, workers: int | None = None,
               scheduler: str | None = None, progress: bool | None = None,
               checkpoints: str | Path | None | bool = True) -> SweepReport:
@@ -108,6 +119,7 @@ def run_sweep(sweep: Sweep, target: str, workers: int | None = None,
     stopped sweep resumes those points where they were; the sub-folder is removed
     once the point's row is written.
     """
+    require_dask()
     folder = (checkpoint_folder(target, scheduler) if checkpoints is True
               else Path(checkpoints) if checkpoints else None)
     db = sweep_db.connect(target)

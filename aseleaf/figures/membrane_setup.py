@@ -137,7 +137,7 @@ class Setup:
         return 1.0 / self.sqrt_gxx_far
 
     def stage(self, k: int) -> tuple[float, float]:
-        """(s, period) of stage k = 1..stages: edge/bulk ratio ``ratio``^(k/stages)."""
+        """(s, period) of stage k = 1..stages: edge/bulk ratio ``ratio ** (k / stages)``."""
         if k >= self.stages:
             return 1.0, self.period
         r = self.ratio ** (k / self.stages)

@@ -14,6 +14,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # document this checkout, not an installed copy
 
+import sphinx.ext.autosummary as _autosummary  # noqa: E402
+
 import aseleaf  # noqa: E402
 
 project = "aseleaf"
@@ -43,6 +45,10 @@ autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "none"  # numpydoc's Parameters sections carry the types
 autodoc_preserve_defaults = True  # defaults as written (np.inf, DEFAULT_MU), not their repr
+# a summary line is the first sentence; "Eq. `energy2`" and "Sec. III" do not end one
+_autosummary.WELL_KNOWN_ABBREVIATIONS += ("Eq.", "Eqs.", "Fig.", "Figs.", "Sec.", "Secs.")
+# `x` in a docstring is code, as in the Markdown pages (Eq. `energy2`), not a citation in italics
+default_role = "literal"
 
 # numpydoc: the class pages list their methods through autodoc, not a second table
 numpydoc_show_class_members = False

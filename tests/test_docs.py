@@ -5,6 +5,7 @@ consistency and the citations are checked without it, the generation only
 where the source is at hand.
 """
 
+import ast
 import importlib.util
 import os
 import re
@@ -162,3 +163,29 @@ def test_generator_counting_rules():
                         r"\begin{eqnarray}a\nonumber\label{q}\end{eqnarray}"):
         with pytest.raises(SystemExit):
             numbers(unsupported)
+
+
+def _warns_deprecated(path: Path) -> bool:
+    """The module warns DeprecationWarning when imported (a top-level warnings.warn)."""
+    return any(isinstance(node, ast.Expr) and isinstance(node.value, ast.Call)
+               and "DeprecationWarning" in ast.unparse(node.value)
+               for node in ast.parse(path.read_text(encoding="utf-8")).body)
+
+
+def test_api_reference_lists_every_public_module():
+    """docs/api/index.rst has a page for every public module (not the deprecated shims)."""
+    listed = set(re.findall(r"^   (aseleaf(?:\.\w+)+)$", (DOCS / "api" / "index.rst").read_text(
+        encoding="utf-8"), re.M))
+    package = ROOT / "aseleaf"
+    public = set()
+    for path in package.rglob("*.py"):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        if any(p.startswith("_") for p in parts[1:] if p != "__init__"):
+            continue
+        if _warns_deprecated(path):
+            continue  # a moved module's shim
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        if name != "aseleaf":
+            public.add(name)
+    assert public - listed == set(), "modules missing from docs/api/index.rst"
+    assert listed - public == set(), "docs/api/index.rst lists modules that are not public"

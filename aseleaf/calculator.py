@@ -294,7 +294,28 @@ def _state_copy(atoms: Atoms, into: Atoms | None = None) -> Atoms:
 
 
 def fmax(forces: np.ndarray) -> float:
-    """max_i |F_i|: the largest force on any atom (ASE's convergence measure), 0 for none."""
+    """max_i |F_i|: the largest force on any atom (ASE's convergence measure).
+
+    Parameters
+    ----------
+    forces : numpy.ndarray
+        (n, 3) forces, or a flat array of 3n values.
+
+    Returns
+    -------
+    float
+        The largest norm, in 𝒦a²; 0 for no atoms.
+
+    Raises
+    ------
+    ValueError
+        When the number of values is not a multiple of 3.
+
+    Examples
+    --------
+    >>> fmax([[3.0, 4.0, 0.0], [0.0, 0.0, -1.0]])
+    5.0
+    """
     f = np.ascontiguousarray(forces, dtype=float).reshape(-1)
     if len(f) % 3:
         raise ValueError(f"forces must be (n, 3) or a flat array of 3n values, not {len(f)}")

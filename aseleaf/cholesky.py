@@ -34,7 +34,13 @@ THREADS = int(os.environ.get("ASELEAF_FACTOR_THREADS", "0")) or os.cpu_count() o
 
 
 def default_backend() -> str:
-    """``"cholmod"`` when scikit-sparse imports, else ``"superlu"``."""
+    """The sparse Cholesky back end to use by default.
+
+    Returns
+    -------
+    str
+        ``"cholmod"`` when scikit-sparse imports, else ``"superlu"``.
+    """
     try:
         import sksparse.cholmod  # noqa: F401
     except ImportError:
@@ -44,7 +50,28 @@ def default_backend() -> str:
 
 class Cholesky:
     """Factors of A + βI for symmetric A of one sparsity pattern; :meth:`solve` applies the
-    inverse. ``factorizations`` and ``analyses`` count the work done."""
+    inverse. ``factorizations`` and ``analyses`` count the work done.
+
+    Parameters
+    ----------
+    backend : {"cholmod", "superlu"}, optional
+        CHOLMOD (scikit-sparse; the pattern is analysed once and re-factored)
+        or SciPy's SuperLU; default :func:`default_backend`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown back end.
+
+    Examples
+    --------
+    >>> import scipy.sparse as sp
+    >>> chol = Cholesky()
+    >>> chol.factor(sp.csr_matrix([[2.0, 1.0], [1.0, 2.0]]))
+    True
+    >>> print(chol.solve([3.0, 3.0]))
+    [1. 1.]
+    """
 
     def __init__(self, backend: str | None = None):
         self.backend = default_backend() if backend is None else backend

@@ -3,7 +3,7 @@
 Per bond b = (i, j), u_b = x_j + n_b c − x_i and d_b = |u_b|² − r_b², the
 energy 𝒦/(2a) d_b² has gradient (2𝒦/a) d_b u_b in u_b and the 3×3 block
 
-    H_b = (2𝒦/a) [d_b I + 2 u_b u_bᵀ],
+.. math:: H_b = \\frac{2\\mathcal{K}}{a}\\left[d_b I + 2 u_b u_b^{\\mathsf{T}}\\right],
 
 with eigenvalues (2𝒦/a)(3|u_b|² − r_b²) along u_b and (2𝒦/a)(|u_b|² − r_b²)
 across it. It enters the Hessian in the positions as +H_b at (i, i) and
@@ -44,6 +44,16 @@ class BondPattern:
     sorted) holds entry (3I + α, 3J + β) at data index
     9·bptr[I] + 3α·m_I + 3(p − bptr[I]) + β. ``slot_b4`` holds, per bond,
     the block indices of (i, i), (j, j), (i, j), (j, i).
+
+    Parameters
+    ----------
+    n_atoms : int
+        N, the number of atoms.
+    i_b, j_b : numpy.ndarray
+        The atoms of each bond.
+    cell : bool
+        Add the period vector c = cell[0] as node N, coupled to every atom
+        (for :func:`hessian_with_cell`).
     """
 
     def __init__(self, n_atoms: int, i_b: np.ndarray, j_b: np.ndarray, cell: bool = False):
@@ -71,9 +81,11 @@ class BondPattern:
 
     @property
     def nnz(self) -> int:
+        """The number of stored entries of the scalar pattern."""
         return len(self.indices)
 
     def empty(self) -> np.ndarray:
+        """A zero data array for this pattern (length :attr:`nnz`)."""
         return np.zeros(self.nnz)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
@@ -85,8 +97,19 @@ class BondPattern:
 
 
 def bond_pattern(lattice, cell: bool = False) -> BondPattern:
-    """The :class:`BondPattern` of a :class:`~aseleaf.lattice.Lattice`'s bonds (and of the
-    cell vector c = cell[0] as one more node, with ``cell``)."""
+    """The :class:`BondPattern` of a :class:`~aseleaf.lattice.Lattice`'s bonds.
+
+    Parameters
+    ----------
+    lattice : aseleaf.lattice.Lattice
+        The sheet's lattice (``calc.lattice``).
+    cell : bool
+        Add the cell vector c = cell[0] as one more node.
+
+    Returns
+    -------
+    BondPattern
+    """
     s = lattice.spec
     return BondPattern(s.layers * s.ny * s.nx, lattice.i_b, lattice.j_b, cell=cell)
 
@@ -305,6 +328,23 @@ class BondHessian:
     ``benchmarks/test_bench_newton.py assembly``). :meth:`tocsr` scatters it onto the
     pattern for a factorisation. The contact term's pairs, when on, are kept
     as a CSR matrix beside the bonds.
+
+    Parameters
+    ----------
+    i_b, j_b : numpy.ndarray
+        The atoms of each bond.
+    h_b6 : numpy.ndarray
+        (B, 6) the entries xx, yy, zz, yz, xz, xy of each bond's block H_b.
+    n_b : numpy.ndarray
+        Each bond's period shift.
+    contact : scipy.sparse.csr_matrix or None
+        The contact pairs' part, 3N × 3N.
+    lattice : aseleaf.lattice.Lattice
+        The sheet's lattice.
+
+    See Also
+    --------
+    bond_hessian : builds one from a calculator.
     """
 
     def __init__(self, i_b: np.ndarray, j_b: np.ndarray, h_b6: np.ndarray, n_b: np.ndarray,
@@ -341,8 +381,26 @@ class BondHessian:
 
 def bond_hessian(calc, atoms, project: bool = False, positions: np.ndarray | None = None,
                  out: BondHessian | None = None) -> BondHessian:
-    """The :class:`BondHessian` of a :class:`~aseleaf.calculator.LeafCalculator` at ``atoms``
-    (``positions`` (N, 3) replace the atoms' own); ``out`` lends its arrays."""
+    """The :class:`BondHessian` of a :class:`~aseleaf.calculator.LeafCalculator` at ``atoms``.
+
+    Parameters
+    ----------
+    calc : aseleaf.calculator.LeafCalculator
+        The calculator (its lattice, K, a and contact term).
+    atoms : ase.Atoms
+        The sheet; its cell gives the period.
+    project : bool
+        Clamp each block's negative eigenvalues at 0.
+    positions : numpy.ndarray, optional
+        (N, 3) positions to use instead of the atoms' own.
+    out : BondHessian, optional
+        A previous result whose arrays are reused.
+
+    Returns
+    -------
+    BondHessian
+        ``h @ v`` is the Hessian of Eq. `energy2` (and of the contact term) times v.
+    """
     pos = atoms.positions if positions is None else positions
     return _blocks(calc, pos, _cellx(atoms), project, cell=False, out=out)[0]
 
@@ -358,6 +416,39 @@ def hessian(calc, atoms, project: bool = False, pattern: BondPattern | None = No
     :class:`BondPattern`) and ``out`` (its data array, overwritten) let a
     caller reuse both between calls; ``positions`` (N, 3) replaces the
     atoms' own.
+
+    Parameters
+    ----------
+    calc : aseleaf.calculator.LeafCalculator
+        The calculator.
+    atoms : ase.Atoms
+        The sheet.
+    project : bool
+        Clamp each bond's block to positive semi-definite.
+    pattern : BondPattern, optional
+        The sheet's pattern (:func:`bond_pattern`), reused between calls.
+    out : numpy.ndarray, optional
+        Its data array, overwritten.
+    positions : numpy.ndarray, optional
+        (N, 3) positions instead of the atoms' own.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        3N × 3N, symmetric, sorted columns, in units of 𝒦/a.
+
+    Examples
+    --------
+    A flat sheet at its rest lengths: the Hessian is positive semi-definite,
+    with the six rigid motions (and floppy bending modes) at zero.
+
+    >>> from aseleaf import strip
+    >>> atoms = strip(nx=6, ny=3, metric="1")
+    >>> h = hessian(atoms.calc, atoms)
+    >>> h.shape
+    (108, 108)
+    >>> print(abs(h - h.T).max())
+    0.0
     """
     return bond_hessian(calc, atoms, project, positions).tocsr(pattern, out)
 
@@ -365,8 +456,32 @@ def hessian(calc, atoms, project: bool = False, pattern: BondPattern | None = No
 def hessian_with_cell(calc, positions: np.ndarray, cellx: np.ndarray, project: bool = False,
                       pattern: BondPattern | None = None, out: np.ndarray | None = None
                       ) -> tuple[sp.csr_matrix, np.ndarray]:
-    """(H, ∂E/∂c): the Hessian in the positions and the period vector c = cell[0] together,
-    (3N + 3) × (3N + 3) with c last, and the energy's gradient in c."""
+    """(H, ∂E/∂c): the Hessian in the positions and the period vector c = cell[0] together.
+
+    Parameters
+    ----------
+    calc : aseleaf.calculator.LeafCalculator
+        The calculator of an x-periodic strip.
+    positions : numpy.ndarray
+        (N, 3) positions.
+    cellx : numpy.ndarray
+        The period vector c = cell[0].
+    project, pattern, out
+        As for :func:`hessian`; ``pattern`` must have the cell node
+        (``bond_pattern(lattice, cell=True)``).
+
+    Returns
+    -------
+    H : scipy.sparse.csr_matrix
+        (3N + 3) × (3N + 3), c last.
+    grad_c : numpy.ndarray
+        ∂E/∂c, the energy's gradient in the period vector.
+
+    Raises
+    ------
+    ValueError
+        For a pattern without the cell node.
+    """
     blocks, contact, grad_c = _blocks(calc, positions, cellx, project, cell=True)
     pattern = bond_pattern(calc.lattice, cell=True) if pattern is None else pattern
     if not pattern.cell:
@@ -446,6 +561,22 @@ def frechet_hessian(filt, gradient: np.ndarray, x: np.ndarray | None = None,
     then divided by f (once or twice) for U_xx. The eight masked cell coordinates,
     whose forces are zero, get the unit diagonal. ``gradient`` is the filter's
     (−``filt.get_forces()``, flat) at ``x`` (default: its positions).
+
+    Parameters
+    ----------
+    filt : ase.filters.FrechetCellFilter
+        The filter, freeing the period alone (:func:`frechet_period_only`).
+    gradient : numpy.ndarray
+        The filter's gradient at ``x``, 3N + 9 values.
+    x : numpy.ndarray, optional
+        The filter's coordinates; default ``filt.get_positions()``.
+    project, pattern, out
+        As for :func:`hessian_with_cell`.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        (3N + 9) × (3N + 9).
     """
     atoms, n = filt.atoms, len(filt.atoms)
     x = filt.get_positions().ravel() if x is None else np.asarray(x).ravel()

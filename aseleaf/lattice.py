@@ -48,7 +48,32 @@ ORIGINS = ("center", "edge")
 
 @dataclass(frozen=True)
 class SheetSpec:
-    """Everything that fixes the lattice and its bonds (the metric aside)."""
+    """Everything that fixes the lattice and its bonds (the metric aside).
+
+    Parameters
+    ----------
+    nx, ny, layers : int
+        Atoms per row (≥ 3), rows per layer (≥ 2) and layers (≥ 2).
+    geometry : {"strip", "cylinder"}
+        An x-periodic or free-ended strip, or a sheet closed on itself in x.
+    period : float, optional
+        Strips: the x period λ = cell[0, 0] (Eq. `constraint2`); None: free ends.
+    origin : {"center", "edge"}
+        Material y = 0 on the centre line (Eq. `center`) or on the lowest row.
+    a : float
+        The nearest-neighbour distance of the flat lattice.
+
+    Raises
+    ------
+    InputError
+        Naming every bad value (:meth:`problems`).
+
+    Examples
+    --------
+    >>> spec = SheetSpec(nx=200, ny=12, period=150.0)
+    >>> spec.material_length, spec.periodic
+    (200.0, True)
+    """
 
     nx: int
     ny: int
@@ -95,6 +120,7 @@ class SheetSpec:
         return self.nx * self.a
 
     def todict(self) -> dict[str, Any]:
+        """The fields as a dict, ``SheetSpec(**spec.todict())`` rebuilds it."""
         return asdict(self)
 
 
@@ -119,6 +145,19 @@ class Lattice:
     ``shift_b``, ``rest2_b`` (bonds row by row, direction by direction,
     i_b < j_b) are computed on each access in O(N) and not kept: the
     calculator needs none of them.
+
+    Parameters
+    ----------
+    spec : SheetSpec
+        The lattice.
+    rest : numpy.ndarray
+        The rest lengths² Δ·g·Δ of Eq. `energy2`, flat, as above.
+    width : int
+        1 for a metric of y alone, nx + 2 otherwise.
+
+    See Also
+    --------
+    build_lattice : makes one from a spec and a metric.
     """
 
     spec: SheetSpec
@@ -162,6 +201,7 @@ class Lattice:
 
     @property
     def n_bonds(self) -> int:
+        """The number of nearest-neighbour bonds."""
         s = self.spec
         return int(_kernels.bond_count(s.nx, s.ny, s.layers, s.periodic))
 
@@ -195,6 +235,26 @@ def material_positions(spec: SheetSpec) -> tuple[np.ndarray, np.ndarray]:
 
     In O(N), one pass (:func:`aseleaf._kernels.fill_positions`); the centre line
     (``origin="center"``) is the mean y of the rows, each of nx atoms.
+
+    Parameters
+    ----------
+    spec : SheetSpec
+        The lattice.
+
+    Returns
+    -------
+    X_i3 : numpy.ndarray
+        (N, 3) positions, N = layers·ny·nx, z = 0 on the mid-plane.
+    layer_i : numpy.ndarray
+        (N,) int16 layer of each atom.
+
+    Examples
+    --------
+    >>> X, layer = material_positions(SheetSpec(nx=4, ny=2))
+    >>> X.shape, int(layer.max())
+    ((16, 3), 1)
+    >>> print(X[:, 2].max() - X[:, 2].min())          # LAYER_GAP = √(2/3)
+    0.8165
     """
     k, j = np.arange(spec.layers), np.arange(spec.ny)
     y_kr = (j * ROW)[None, :] + ((k % 2) * LAYER_SHIFT)[:, None]
@@ -222,6 +282,22 @@ def material_bonds(spec: SheetSpec, X_i3: np.ndarray) -> tuple[np.ndarray, ...]:
 
     Found by index arithmetic on the (layer, row, column) grid in O(N), not by
     a neighbour search; ``tests/test_bonds.py`` checks them against one.
+
+    Parameters
+    ----------
+    spec : SheetSpec
+        The lattice.
+    X_i3 : numpy.ndarray
+        (N, 3) material positions (:func:`material_positions`).
+
+    Returns
+    -------
+    i_b, j_b : numpy.ndarray
+        int32 atoms of each bond, i_b < j_b.
+    shift_b : numpy.ndarray
+        int8 number of material lengths L the bond wraps in x.
+    delta_b3 : numpy.ndarray
+        (B, 3) material vectors Δ_b = X_j + n_b L x̂ − X_i.
     """
     i_b, j_b, shift_b = _bond_indices(spec)
     delta_b3 = X_i3[j_b] - X_i3[i_b]
@@ -237,8 +313,20 @@ def _forward_grid(spec: SheetSpec) -> np.ndarray:
 
 
 def depends_on_x(metric: Metric) -> bool:
-    """Whether g may vary with x (False only when that is certain): the variables an
-    expression uses come from its parse in :mod:`aseleaf.metric`."""
+    """Whether g may vary with x (False only when that is certain).
+
+    Parameters
+    ----------
+    metric : Metric
+        A metric of :mod:`aseleaf.metric`; an expression's variables come
+        from its parse.
+
+    Returns
+    -------
+    bool
+        False for a diagonal metric of y alone and for an expression or
+        tensor without x, True otherwise.
+    """
     from .metric import DiagonalMetric, Expression, Tensor
 
     if isinstance(metric, DiagonalMetric):
@@ -309,6 +397,23 @@ def build_lattice(spec: SheetSpec, metric: Metric | dict) -> Lattice:
     The metric is checked finite and positive definite at every atom and every
     bond midpoint (once per row for a metric of y alone); a failure names the
     material row y where it fails.
+
+    Parameters
+    ----------
+    spec : SheetSpec
+        The lattice.
+    metric : Metric or dict
+        The imposed metric, or its ``todict()``.
+
+    Returns
+    -------
+    Lattice
+        Rest lengths² per (layer, row, direction), or per bond when g depends on x.
+
+    Raises
+    ------
+    InputError
+        For a metric that is not finite and positive definite on the sheet.
     """
     metric = from_dict(metric)
     X_i3, _ = material_positions(spec)
@@ -323,6 +428,18 @@ def row_rest_lengths(lat: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     the same y share one entry); its rest length is the sum of the rest
     lengths of its x-bonds, nx·a·√g_xx(y) for a metric of y alone, averaged
     over the layers that share it. Free-ended strips have nx − 1 x-bonds a row.
+
+    Parameters
+    ----------
+    lat : Lattice
+        The lattice and its rest lengths.
+
+    Returns
+    -------
+    y_k, length_k : numpy.ndarray
+        Each distinct material y, ascending, and the rest length of its row.
+    row_i : numpy.ndarray
+        The index into ``y_k`` of each atom.
     """
     spec, X = lat.spec, lat.material_i3
     y_k, row_i = np.unique(np.round(X[:, 1] / spec.a, 9), return_inverse=True)

@@ -41,8 +41,28 @@ OPTIMIZER_BYTES = {"FIRE": 184, "FIRE2": 184, "LeafLBFGS": 449, "LBFGSB": 1260,
 
 
 def estimate(n_atoms: int, optimizers: list[str], x_metric: bool) -> dict[str, int]:
-    """Bytes a relaxation of ``n_atoms`` needs: ``sheet``, ``optimizer`` (the largest of the
-    stages' ``optimizers``; one lives at a time) and ``total`` with the fixed cost."""
+    """Bytes a relaxation of ``n_atoms`` needs.
+
+    Parameters
+    ----------
+    n_atoms : int
+        Atoms of the sheet.
+    optimizers : list of str
+        The optimizers of the run's stages (one lives at a time).
+    x_metric : bool
+        Whether the metric may depend on x (a rest length per bond).
+
+    Returns
+    -------
+    dict
+        ``sheet``, ``optimizer`` (the largest of ``optimizers``) and ``total``
+        with :data:`FIXED_BYTES`, in bytes.
+
+    Examples
+    --------
+    >>> estimate(72_000, ["FIRE", "LeafNewton"], x_metric=False)["optimizer"]
+    806400000
+    """
     opt = max(n_atoms * OPTIMIZER_BYTES.get(name, OPTIMIZER_BYTES["LBFGS"])
               + (2 * (3 * n_atoms) ** 2 * 8 if name == "BFGS" else 0) for name in optimizers)
     sheet = n_atoms * SHEET_BYTES[bool(x_metric)]
@@ -50,8 +70,13 @@ def estimate(n_atoms: int, optimizers: list[str], x_metric: bool) -> dict[str, i
 
 
 def available() -> int | None:
-    """Memory available to a new allocation, in bytes: MemAvailable of /proc/meminfo, else
-    psutil's, else None (unknown)."""
+    """Memory available to a new allocation.
+
+    Returns
+    -------
+    int or None
+        Bytes: MemAvailable of /proc/meminfo, else psutil's, else None (unknown).
+    """
     try:
         with open("/proc/meminfo") as f:
             for line in f:
@@ -71,8 +96,26 @@ def _gib(n: int) -> str:
 
 
 def check(config, force: bool = False) -> dict[str, int]:
-    """The estimate of :func:`estimate` for a :class:`~aseleaf.config.RunConfig`; an
-    :class:`InputError` when it exceeds the memory available (unless ``force``)."""
+    """The estimate of :func:`estimate` for a run, checked against the memory available.
+
+    Parameters
+    ----------
+    config : aseleaf.config.RunConfig
+        The run: its sheet, metric and the optimizers of its stages.
+    force : bool
+        Return the estimate even when it exceeds the memory available.
+
+    Returns
+    -------
+    dict
+        As :func:`estimate`.
+
+    Raises
+    ------
+    InputError
+        When the total exceeds the memory available (and not ``force``), with
+        a smaller sheet or a leaner optimizer suggested.
+    """
     from .lattice import depends_on_x
     from .metric import from_dict
 

@@ -31,9 +31,20 @@ __all__ = ["Stability", "stability", "rigid_modes"]
 class Stability:
     """The lowest non-rigid eigenpairs of the Hessian at a state.
 
-    ``eigenvalues`` (k,) ascending, ``modes`` (k, N, 3) unit eigenvectors,
-    ``rigid`` the Rayleigh quotients of the orthonormal rigid modes (≈ 0),
-    ``minimum`` whether eigenvalues[0] > −tol·2𝒦/a.
+    Attributes
+    ----------
+    eigenvalues : numpy.ndarray
+        (k,) ascending, in 𝒦/a.
+    modes : numpy.ndarray
+        (k, N, 3) unit eigenvectors.
+    rigid : numpy.ndarray
+        The Rayleigh quotients of the orthonormal rigid modes (≈ 0).
+    minimum : bool
+        Whether eigenvalues[0] > −tol·2𝒦/a.
+    tol : float
+        The tolerance of ``minimum``, in units of 2𝒦/a.
+    sigma : float
+        The shift of the last (successful) factorisation of H − σI.
     """
 
     eigenvalues: np.ndarray
@@ -45,6 +56,7 @@ class Stability:
 
     @property
     def lowest(self) -> float:
+        """λ_min, the lowest non-rigid eigenvalue."""
         return float(self.eigenvalues[0])
 
     def describe(self, atoms) -> str:
@@ -59,7 +71,24 @@ class Stability:
 
 
 def rigid_modes(atoms) -> np.ndarray:
-    """Orthonormal rigid-motion modes (n, 3N): translations, and rotations the cell allows."""
+    """Orthonormal rigid-motion modes: translations, and the rotations the cell allows.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The sheet; with ``pbc[0]`` (an x-periodic strip) only the rotation about x is kept.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, 3N), orthonormal rows: n = 6, or 4 for an x-periodic strip.
+
+    Examples
+    --------
+    >>> from ase import Atoms
+    >>> rigid_modes(Atoms("H3", positions=[[0, 0, 0], [1, 0, 0], [0, 1, 0.5]])).shape
+    (6, 9)
+    """
     x = atoms.positions - atoms.positions.mean(0)
     n = len(atoms)
     modes = []
@@ -83,6 +112,39 @@ def stability(atoms, k: int = 6, tol: float = 1e-6, backend: str | None = None,
 
     σ starts at −tol·2𝒦/a and moves down tenfold until H − σI factors
     (positive definite), so every eigenvalue is above σ.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet with its :class:`~aseleaf.calculator.LeafCalculator`.
+    k : int
+        How many eigenpairs, 1 ≤ k < 3N − 6.
+    tol : float
+        A state is a minimum when λ_min > −tol·2𝒦/a.
+    backend : str, optional
+        The sparse Cholesky of :class:`aseleaf.cholesky.Cholesky`; default the best installed.
+    project_rigid : bool
+        Take the rigid modes out first (:func:`rigid_modes`).
+
+    Returns
+    -------
+    Stability
+        The eigenpairs, ascending, and whether the state is a minimum.
+
+    Raises
+    ------
+    InputError
+        Without a LeafCalculator, or for a bad ``k``.
+
+    Examples
+    --------
+    The flat, unstressed sheet is a minimum (its bending modes cost nothing
+    to second order in the flat state, so λ_min ≈ 0):
+
+    >>> from aseleaf import strip
+    >>> s = stability(strip(nx=6, ny=3, metric="1"), k=2)
+    >>> s.minimum, len(s.rigid)
+    (True, 6)
     """
     from scipy.sparse.linalg import LinearOperator, eigsh
 
@@ -146,8 +208,21 @@ def _off_rigid_inverse(h, sigma: float, r: np.ndarray, solve):
 
 
 def mode_shape(atoms, mode_i3: np.ndarray) -> str:
-    """Where a mode lives: the material y of its weight's centre and spread, and its
-    strongest wave number along x (periods of the strip) in the normal (z) motion."""
+    """Where a mode lives, in words.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The sheet with its LeafCalculator.
+    mode_i3 : numpy.ndarray
+        (N, 3) a mode.
+
+    Returns
+    -------
+    str
+        The material y of the mode's weight centre and its spread, and its
+        strongest wave number along x (periods of the strip) in z.
+    """
     from .lattice import material_positions
 
     spec = atoms.calc.lattice.spec

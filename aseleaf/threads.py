@@ -31,7 +31,18 @@ _applied = False
 
 
 def blas_threads() -> int | None:
-    """The BLAS threads that ``ASELEAF_BLAS_THREADS`` asks for (default 1); None for 0."""
+    """The BLAS threads that ``ASELEAF_BLAS_THREADS`` asks for.
+
+    Returns
+    -------
+    int or None
+        The number (default 1); None for 0, which leaves BLAS at its own setting.
+
+    Raises
+    ------
+    InputError
+        For a value that is not a number ≥ 0.
+    """
     text = os.environ.get(ENV, "1").strip()
     try:
         n = int(text)

@@ -48,7 +48,19 @@ def _capture(obj: Any, prefix: str, arrays: dict, scalars: dict, lists: dict) ->
 
 
 def optimizer_state(opt) -> dict[str, Any]:
-    """The optimizer's plain state: {"arrays": ..., "scalars": ..., "lists": ...}."""
+    """The optimizer's plain state, to save with :func:`save`.
+
+    Parameters
+    ----------
+    opt : ase.optimize.optimize.Optimizer
+        Any ASE or aseleaf optimizer.
+
+    Returns
+    -------
+    dict
+        ``{"arrays": ..., "scalars": ..., "lists": ...}``: its NumPy arrays,
+        JSON scalars and list lengths by attribute name.
+    """
     arrays: dict[str, np.ndarray] = {}
     scalars: dict[str, Any] = {}
     lists: dict[str, int] = {}
@@ -57,7 +69,15 @@ def optimizer_state(opt) -> dict[str, Any]:
 
 
 def restore_optimizer_state(opt, state: dict[str, Any]) -> None:
-    """Put a captured state back into a freshly made optimizer of the same class."""
+    """Put a captured state back into a freshly made optimizer of the same class.
+
+    Parameters
+    ----------
+    opt : ase.optimize.optimize.Optimizer
+        The new optimizer, modified in place.
+    state : dict
+        What :func:`optimizer_state` returned (``load(path)["optimizer"]``).
+    """
     def target(key: str):
         head, _, tail = key.rpartition(".")
         return (getattr(opt, head) if head else opt), tail
@@ -86,6 +106,27 @@ def save(path: str | Path, *, step: int, positions, cell, opt, meta: dict[str, A
 
     ``history`` holds rows (step, energy, fmax) of the run so far; ``finished``
     says the run ended (converged or out of steps) rather than paused.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.npz`` to write (through a temporary file and a rename).
+    step : int
+        Optimizer steps done.
+    positions, cell : numpy.ndarray
+        The state; ``orig_cell`` the cell filter's reference cell, if any.
+    opt : ase.optimize.optimize.Optimizer
+        Whose state (:func:`optimizer_state`) is saved.
+    meta : dict
+        What the run is (sheet, metric, optimizer); checked on resume.
+    target_steps : int, optional
+        The step budget.
+    history : sequence
+        Rows (step, energy, fmax).
+    finished : bool
+        The run ended rather than paused.
+    wall_s : float
+        Wall time spent so far.
     """
     state = optimizer_state(opt)
     header = {"format": FORMAT, "step": int(step), "meta": meta, "target_steps": target_steps,
@@ -104,7 +145,25 @@ def save(path: str | Path, *, step: int, positions, cell, opt, meta: dict[str, A
 
 
 def load(path: str | Path) -> dict[str, Any]:
-    """Read a checkpoint; a clear :class:`InputError` if it is missing or not one."""
+    """Read a checkpoint written by :func:`save`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.npz``.
+
+    Returns
+    -------
+    dict
+        ``step``, ``meta``, ``target_steps``, ``finished``, ``wall_s``,
+        ``history``, ``positions``, ``cell``, ``orig_cell`` and ``optimizer``
+        (for :func:`restore_optimizer_state`).
+
+    Raises
+    ------
+    InputError
+        When the file is missing or not a readable aseleaf checkpoint.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no checkpoint at {str(path)!r}")

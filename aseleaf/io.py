@@ -18,7 +18,27 @@ __all__ = ["load", "read_leaf_frame", "read_frames", "write_json_atomic", "Atomi
 
 
 def read_frames(path: str | Path, index: int | slice = -1):
-    """Frames of an ASE trajectory, with a clear error for a missing or corrupt file."""
+    """Frames of an ASE trajectory, with a clear error for a missing or corrupt file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The trajectory.
+    index : int or slice
+        The frame(s); default the last.
+
+    Returns
+    -------
+    frames : ase.Atoms or list of ase.Atoms
+        ``traj[index]``.
+    n : int
+        The number of frames in the file.
+
+    Raises
+    ------
+    InputError
+        For a missing, empty, truncated or foreign file, or a frame not there.
+    """
     from ase.io.trajectory import Trajectory
 
     path = Path(path)
@@ -40,7 +60,23 @@ def read_frames(path: str | Path, index: int | slice = -1):
 
 
 class AtomicPath:
-    """Context manager yielding a temporary path beside ``path``; renamed onto it on success."""
+    """Context manager yielding a temporary path beside ``path``; renamed onto it on success.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write; its folder is made if missing. On an exception the
+        temporary file is removed and ``path`` is left as it was.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> out = Path(tempfile.mkdtemp()) / "x.txt"
+    >>> with AtomicPath(out) as tmp:
+    ...     _ = tmp.write_text("done")
+    >>> out.read_text()
+    'done'
+    """
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -65,13 +101,44 @@ class AtomicPath:
 
 
 def write_json_atomic(path: str | Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as JSON to ``path`` through a temporary file and a rename."""
+    """Write ``data`` as JSON to ``path`` through a temporary file and a rename.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    data : dict
+        JSON data; NumPy values and paths are converted by :func:`jsonable`.
+    """
     with AtomicPath(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2, sort_keys=False, default=jsonable) + "\n")
 
 
 def jsonable(x):
-    """``json.dumps(default=jsonable)``: NumPy scalars and arrays, and paths, as JSON."""
+    """``json.dumps(default=jsonable)``: NumPy scalars and arrays, and paths, as JSON.
+
+    Parameters
+    ----------
+    x : object
+        A value ``json`` cannot write.
+
+    Returns
+    -------
+    object
+        A Python number, list or string for it.
+
+    Raises
+    ------
+    TypeError
+        For anything else, as ``json`` expects.
+
+    Examples
+    --------
+    >>> import json
+    >>> import numpy as np
+    >>> json.dumps({"E": np.float64(1.5), "n": np.arange(3)}, default=jsonable)
+    '{"E": 1.5, "n": [0, 1, 2]}'
+    """
     import numpy as np
 
     if isinstance(x, np.generic):
@@ -84,9 +151,29 @@ def jsonable(x):
 
 
 def read_leaf_frame(path: str | Path, index: int = -1) -> tuple[Atoms, dict[str, Any]]:
-    """Frame ``index`` of a trajectory written by aseleaf, as read, and its LeafCalculator's
-    parameters (sheet, metric, K, contact); an :class:`InputError` for a missing, corrupt or
-    foreign file. No sheet is built: :func:`load` does that."""
+    """Frame ``index`` of an aseleaf trajectory, as read, and its calculator's parameters.
+
+    No sheet is built: :func:`load` does that.
+
+    Parameters
+    ----------
+    path : str or Path
+        The trajectory.
+    index : int
+        The frame; default the last.
+
+    Returns
+    -------
+    atoms : ase.Atoms
+        The frame as ASE reads it (a SinglePointCalculator).
+    params : dict
+        The LeafCalculator's ``sheet``, ``metric``, ``K`` and ``contact``.
+
+    Raises
+    ------
+    InputError
+        For a missing, corrupt or foreign file.
+    """
     atoms, _ = read_frames(path, index)
     calc = atoms.calc
     params = getattr(calc, "parameters", None) or {}

@@ -23,7 +23,18 @@ __all__ = ["load", "split_row"]
 
 
 def split_row(source: str | Path) -> tuple[str, str] | None:
-    """(TARGET, QUERY) of a ``TARGET@QUERY`` row source; None for a file path."""
+    """Split a ``TARGET@QUERY`` row source.
+
+    Parameters
+    ----------
+    source : str or Path
+        A trajectory path, or a sweep database and an ase.db query.
+
+    Returns
+    -------
+    tuple of str or None
+        (TARGET, QUERY); None for a file path.
+    """
     from .sweep.db import is_postgres
 
     text = str(source)
@@ -34,7 +45,26 @@ def split_row(source: str | Path) -> tuple[str, str] | None:
 
 
 def load(source: str | Path, index: int = -1) -> Atoms:
-    """The sheet of a trajectory frame (``index``) or of one sweep row (``TARGET@QUERY``)."""
+    """The sheet of a trajectory frame or of one sweep row, with a live LeafCalculator.
+
+    Parameters
+    ----------
+    source : str or Path
+        A trajectory written by aseleaf, or ``TARGET@QUERY`` (module docstring).
+    index : int
+        The trajectory frame; default the last.
+
+    Returns
+    -------
+    ase.Atoms
+        The sheet, ready to relax further or analyse; for a row, ``atoms.info``
+        holds its id and key-value pairs.
+
+    Raises
+    ------
+    InputError
+        For a missing or foreign file, or a query that selects no row or several.
+    """
     row_source = split_row(source)
     if row_source is None:
         return load_trajectory(source, index)

@@ -33,6 +33,28 @@ def frame_positions(
     With ``theta_period`` Θ and ``wavelength`` λ the frame is taken as periodic
     in θ with period Θ and the centre line advances by λ x̂ per period, so
     ``frame`` need only be known on [0, Θ).
+
+    Parameters
+    ----------
+    material_i3 : numpy.ndarray
+        (N, 3) material positions; θ_i = x_i/R.
+    R : float
+        The bending radius: material length per radian of θ.
+    frame : callable
+        θ_m ↦ (l_m3, r2_m3, r3_m3), the centre line and frame vectors (for one:
+        :func:`aseleaf.analytic.oscillating_frame`).
+    theta_period, wavelength : float, optional
+        Θ and λ of a periodic frame, both or neither.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions.
+
+    Raises
+    ------
+    InputError
+        For a bad shape, R ≤ 0, or a period without its wavelength.
     """
     X = np.asarray(material_i3, dtype=float)
     if X.ndim != 2 or X.shape[1] != 3:

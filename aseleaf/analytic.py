@@ -38,7 +38,17 @@ Rate = Callable[[float], float]
 
 @dataclass(frozen=True)
 class FrameSolution:
-    """Frame r̂1, r̂2, r̂3 = r̂1×r̂2 and centre line l at angles θ_m."""
+    """Frame r̂1, r̂2, r̂3 = r̂1×r̂2 and centre line l at angles θ_m.
+
+    Attributes
+    ----------
+    theta_m : numpy.ndarray
+        (M,) angles θ.
+    r1_m3, r2_m3, r3_m3 : numpy.ndarray
+        (M, 3) frame vectors.
+    l_m3 : numpy.ndarray
+        (M, 3) centre line, l(0) = 0.
+    """
 
     theta_m: np.ndarray
     r1_m3: np.ndarray
@@ -52,7 +62,24 @@ class FrameSolution:
 
 def frame_rhs(theta: float, state_9: np.ndarray, phidot: Rate, psidot: Rate,
               R: float = 1.0) -> np.ndarray:
-    """d/dθ of (r̂1, r̂2, l): Eq. `ode2` with r̂3 = r̂1×r̂2, and dl/dθ = R r̂1."""
+    """d/dθ of (r̂1, r̂2, l): Eq. `ode2` with r̂3 = r̂1×r̂2, and dl/dθ = R r̂1.
+
+    Parameters
+    ----------
+    theta : float
+        The angle θ.
+    state_9 : numpy.ndarray
+        (r̂1, r̂2, l), nine values.
+    phidot, psidot : callable
+        θ ↦ the bending rate φ̇ and the twisting rate ψ̇.
+    R : float
+        Material length per radian.
+
+    Returns
+    -------
+    numpy.ndarray
+        The nine derivatives.
+    """
     r1, r2 = state_9[0:3], state_9[3:6]
     r3 = np.cross(r1, r2)
     return np.concatenate([phidot(theta) * r3 + r2, psidot(theta) * r3 - r1, R * r1])
@@ -64,6 +91,29 @@ def integrate_frame(phidot: Rate, psidot: Rate, theta: np.ndarray,
     """Integrate Eq. `ode2` (DOP853) from r̂1(0) = r1_0, r̂2(0) = r2_0, l(0) = 0.
 
     ``theta`` is a sorted grid of angles, which may extend to either side of 0.
+
+    Parameters
+    ----------
+    phidot, psidot : callable
+        θ ↦ the bending and twisting rates.
+    theta : numpy.ndarray
+        Sorted 1-D angles.
+    r1_0, r2_0 : sequence of float
+        The orthonormal frame at θ = 0.
+    R : float
+        Material length per radian.
+    rtol, atol : float
+        The integrator's tolerances.
+
+    Returns
+    -------
+    FrameSolution
+        The frame and centre line at ``theta``.
+
+    Raises
+    ------
+    InputError
+        For a grid that is not sorted and 1-D, or a frame that is not orthonormal.
     """
     theta_m = np.asarray(theta, dtype=float)
     if theta_m.ndim != 1:
@@ -114,7 +164,22 @@ def _bending_frame(theta_m: np.ndarray, a: float, w: float):
 
 
 def constant_bending(theta: np.ndarray, omega: float, R: float = 1.0) -> FrameSolution:
-    """Eq. `sol` and its centre line: constant bending φ̇ = ω, ψ̇ = 0, r̂1(0) = x̂, r̂2(0) = ŷ."""
+    """Eq. `sol` and its centre line: constant bending φ̇ = ω, ψ̇ = 0, r̂1(0) = x̂, r̂2(0) = ŷ.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        Angles θ.
+    omega : float
+        The bending rate ω.
+    R : float
+        Material length per radian.
+
+    Returns
+    -------
+    FrameSolution
+        The frame and centre line at ``theta``.
+    """
     theta_m = np.asarray(theta, dtype=float)
     r1, r2, r3, int_r1, _ = _bending_frame(theta_m, 1.0, omega)
     return FrameSolution(theta_m, r1, r2, r3, R * int_r1)
@@ -127,6 +192,20 @@ def constant_bending_torsion(theta: np.ndarray, phidot: float, psidot: float,
     The s-frame of Eq. `s` obeys Eq. `ode3`, i.e. Eq. `sol` with ω = √(φ̇²+ψ̇²)
     in axes x̂′ = ŝ1(0), ŷ′ = ŝ2(0), ẑ′ = ŝ3 = r̂3(0) = ẑ; inverting Eq. `s`,
     r̂1 = (φ̇ ŝ1 − ψ̇ ŝ2)/ω, r̂2 = (ψ̇ ŝ1 + φ̇ ŝ2)/ω, r̂3 = ŝ3.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        Angles θ.
+    phidot, psidot : float
+        The constant bending and twisting rates.
+    R : float
+        Material length per radian.
+
+    Returns
+    -------
+    FrameSolution
+        The frame and centre line at ``theta``.
     """
     w = float(np.hypot(phidot, psidot))
     if w == 0.0:
@@ -149,6 +228,23 @@ def oscillating_vectors_any_alpha(theta: np.ndarray, omega: float, alpha: float)
     inverting Eq. `s`, r̂1 = cos αθ ŝ1 − sin αθ ŝ2 (which is Eq. `r`),
     r̂2 = sin αθ ŝ1 + cos αθ ŝ2, r̂3 = ŝ3. The centre line is periodic only
     for α = :func:`alpha` (ω); see :func:`oscillating_solution`.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        (M,) angles θ.
+    omega, alpha : float
+        The amplitude ω and the frequency α of the rates.
+
+    Returns
+    -------
+    r1_m3, r2_m3, r3_m3 : numpy.ndarray
+        (M, 3) frame vectors.
+
+    Raises
+    ------
+    InputError
+        For ω = 0 with α = −1.
     """
     if 1.0 + alpha == 0.0 and omega == 0.0:
         raise InputError("omega = 0 with alpha = -1 is the trivial circle; use constant_bending, "
@@ -175,6 +271,32 @@ def oscillating_solution(theta: np.ndarray, omega: float, R: float = 1.0) -> Fra
     l^x/R = (1−t)θ/2 + (1+t) sin 2αθ/(4α),
     l^y/R = −(1−t²)(1−c)/α − t(1+t)s²/(2α),
     l^z/R = θ0′²ω′(1−c)/α − (θ0′²ω′ + θ0′ω′)s²/(2α).
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        Angles θ.
+    omega : float
+        ω of Eq. `metric_solution`, finite.
+    R : float
+        Material length per radian.
+
+    Returns
+    -------
+    FrameSolution
+        The frame and centre line at ``theta``.
+
+    Examples
+    --------
+    After one wave, Θ = 2π/|α|, the centre line has advanced by λ/R along x
+    (Eq. `constraint`) and come back in y and z:
+
+    >>> w = omega(4 / 3)
+    >>> sol = oscillating_solution(np.array([theta_period(4 / 3)]), w)
+    >>> print(np.round(sol.l_m3[0], 6) + 0.0)
+    [2.356194 0.       0.      ]
+    >>> print(wavelength(4 / 3, 1.0))
+    2.356194
     """
     if not np.isfinite(omega):
         raise InputError(f"omega must be finite, got {omega!r}")
@@ -211,38 +333,147 @@ def _check_positive(name: str, value: float) -> float:
 
 
 def omega(sqrt_g0: float) -> float:
-    """ω = 1/√(√g0 − 1), Eq. `metric_solution`."""
+    """ω = 1/√(√g0 − 1), Eq. `metric_solution`.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 = L/λ > 1, the edge's length over its end-to-end distance.
+
+    Returns
+    -------
+    float
+        ω.
+
+    Raises
+    ------
+    InputError
+        For √g0 ≤ 1 or not finite.
+
+    Examples
+    --------
+    >>> print(omega(4 / 3))          # the strip of Fig. `strip_comparison`
+    1.7320508
+    """
     return 1.0 / np.sqrt(_check_sqrt_g0(sqrt_g0) - 1.0)
 
 
 def alpha(omega: float) -> float:
-    """α = −(1 + ω²)/2, Eq. `a_value`."""
+    """α = −(1 + ω²)/2, Eq. `a_value`.
+
+    Parameters
+    ----------
+    omega : float
+        ω of Eq. `metric_solution`.
+
+    Returns
+    -------
+    float
+        α, the rate at which bending turns into twisting along θ.
+    """
     return -(1.0 + omega * omega) / 2.0
 
 
 def sqrt_g0_from_omega(omega: float) -> float:
-    """√g0 = 1 + 1/ω², Eq. `metric_solution`."""
+    """√g0 = 1 + 1/ω², Eq. `metric_solution` (the inverse of :func:`omega`).
+
+    Parameters
+    ----------
+    omega : float
+        ω ≠ 0.
+
+    Returns
+    -------
+    float
+        √g0.
+
+    Raises
+    ------
+    InputError
+        For ω = 0 or not finite.
+    """
     return 1.0 + 1.0 / _check_positive("omega", abs(omega)) ** 2
 
 
 def theta_period(sqrt_g0: float) -> float:
-    """Angle Θ = 2π/|α| of one wave of Eq. `vectors`."""
+    """Angle Θ = 2π/|α| of one wave of Eq. `vectors`.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+
+    Returns
+    -------
+    float
+        Θ, radians.
+
+    Examples
+    --------
+    >>> print(theta_period(4 / 3))   # α = −2 at √g0 = 4/3
+    3.14159265
+    """
     return 2.0 * np.pi / abs(alpha(omega(sqrt_g0)))
 
 
 def wavelength(sqrt_g0: float, R: float) -> float:
-    """λ = l^x(Θ) = 4πRω²/(1+ω²)² (the equation after Eq. `vectors`)."""
+    """λ = l^x(Θ) = 4πRω²/(1+ω²)² (the equation after Eq. `vectors`).
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    R : float
+        Material length per radian, > 0.
+
+    Returns
+    -------
+    float
+        The wavelength λ, in the units of R.
+
+    Examples
+    --------
+    >>> import math
+    >>> print(wavelength(4 / 3, R=200 / math.pi))   # L = 200: λ = L/√g0
+    150.0
+    """
     w2 = omega(sqrt_g0) ** 2
     return 4.0 * np.pi * _check_positive("R", R) * w2 / (1.0 + w2) ** 2
 
 
 def strip_length(sqrt_g0: float, R: float) -> float:
-    """Material (arc) length of one wave, L = RΘ = √g0 λ."""
+    """Material (arc) length of one wave, L = RΘ = √g0 λ.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    R : float
+        Material length per radian, > 0.
+
+    Returns
+    -------
+    float
+        L.
+    """
     return _check_positive("R", R) * theta_period(sqrt_g0)
 
 
 def radius_for_wavelength(sqrt_g0: float, lam: float) -> float:
-    """The R for which one wave of Eq. `vectors` has length ``lam``."""
+    """The R for which one wave of Eq. `vectors` has length ``lam``.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    lam : float
+        The wavelength λ, > 0.
+
+    Returns
+    -------
+    float
+        R = λ/:func:`wavelength` (√g0, 1).
+    """
     return _check_positive("lam", lam) / wavelength(sqrt_g0, 1.0)
 
 
@@ -253,6 +484,18 @@ def wavelength_from_metric_slope(sqrt_g0: float, dgxx_dy: float) -> float:
     √g_xx = √g0(1 − y/R), whose slope −2g0/R reproduces 2π/λ = g0/(2R(√g0 − 1))
     and :func:`wavelength`. In the numerical convention (√g_xx = 1 − y/R,
     slope −2/R) it gives a λ too long by a factor g0; use :func:`wavelength`.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    dgxx_dy : float
+        ∂g_xx/∂y at the edge, ≠ 0 (its sign is ignored).
+
+    Returns
+    -------
+    float
+        λ.
     """
     _check_sqrt_g0(sqrt_g0)
     return 8.0 * np.pi * (sqrt_g0 - 1.0) / _check_positive("|dgxx_dy|", abs(dgxx_dy))
@@ -265,6 +508,22 @@ def edge_curve(sqrt_g0: float, lam: float = 1.0, n: int = 1000, periods: float =
     """(l^x, l^y) of Eq. `vectors`' centre line over ``periods`` waves (Fig. `edge`).
 
     R = :func:`radius_for_wavelength` (√g0, lam), so every √g0 has wavelength ``lam``.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    lam : float
+        The wavelength.
+    n : int
+        Points.
+    periods : float
+        Waves, > 0.
+
+    Returns
+    -------
+    lx_n, ly_n : numpy.ndarray
+        (n,) the centre line's x and y.
     """
     R = radius_for_wavelength(sqrt_g0, lam)
     theta_n = np.linspace(0.0, _check_positive("periods", periods) * theta_period(sqrt_g0), n)
@@ -282,6 +541,16 @@ def self_contact_gap(sqrt_g0: float) -> float:
     touches itself in 3-D (and in the projection of Fig. `edge`, since l^y
     agrees too), negative once it passes through itself. l^x is largest where
     r̂1^x = cos² αθ − θ0′ sin² αθ = 0, or at θ = Θ/4 if θ0′ ≤ 0 (√g0 ≤ 2).
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+
+    Returns
+    -------
+    float
+        The gap over λ: > 0 embedded, 0 touching, < 0 through itself.
     """
     w = omega(sqrt_g0)
     a, t, _, _ = _oscillating_constants(w)
@@ -299,6 +568,21 @@ def self_contact_sqrt_g0(xtol: float = 1e-13) -> float:
     read off drawings. The projected curve (l^x, l^y) crosses itself earlier,
     from √g0 = 3 + √5 ≈ 5.236, where r̂1 = ±ẑ and a small loop is born on each
     flank; that is an artefact of projection, not a contact.
+
+    Parameters
+    ----------
+    xtol : float
+        Absolute tolerance of the root.
+
+    Returns
+    -------
+    float
+        √g0 of first self-contact.
+
+    Examples
+    --------
+    >>> print(self_contact_sqrt_g0())
+    5.6033
     """
     return brentq(self_contact_gap, 2.0, 20.0, xtol=xtol, rtol=4 * np.finfo(float).eps)
 
@@ -307,7 +591,20 @@ def self_contact_sqrt_g0(xtol: float = 1e-13) -> float:
 
 
 def oscillating_frame(sqrt_g0: float, R: float) -> Frame:
-    """frame(θ_m) -> (l_m3, r̂2_m3, r̂3_m3) of Eq. `vectors` for :func:`frame_positions`."""
+    """frame(θ_m) -> (l_m3, r̂2_m3, r̂3_m3) of Eq. `vectors` for :func:`frame_positions`.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    R : float
+        Material length per radian, > 0.
+
+    Returns
+    -------
+    callable
+        θ_m ↦ the centre line and the frame vectors r̂2, r̂3, each (M, 3).
+    """
     w, R = omega(sqrt_g0), _check_positive("R", R)
 
     def frame(theta_m: np.ndarray):
@@ -321,6 +618,20 @@ def strip_positions(material_i3: np.ndarray, sqrt_g0: float, R: float) -> np.nda
     """Positions u = l(θ) + r̂2 y + r̂3 z (Eq. `uform2`, q = 0) of Eq. `vectors`, θ = x/R.
 
     Periodic: u(x + L) = u(x) + λ x̂ with L = :func:`strip_length`, λ = :func:`wavelength`.
+
+    Parameters
+    ----------
+    material_i3 : numpy.ndarray
+        (N, 3) material positions, y and z measured from the centre line.
+    sqrt_g0 : float
+        √g0 > 1.
+    R : float
+        Material length per radian, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions.
     """
     return frame_positions(material_i3, R, oscillating_frame(sqrt_g0, R),
                            theta_period=theta_period(sqrt_g0),

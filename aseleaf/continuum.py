@@ -25,7 +25,23 @@ PAPER_W = 11.0 * np.sqrt(0.75)
 
 
 def two_layer_thickness(a: float = 1.0) -> float:
-    """Spacing t of the two stacked layers, t² = 2a²/3 (the t of Eq. `dominant`)."""
+    """Spacing t of the two stacked layers, t² = 2a²/3 (the t of Eq. `dominant`).
+
+    Parameters
+    ----------
+    a : float
+        The nearest-neighbour distance.
+
+    Returns
+    -------
+    float
+        t = a√(2/3).
+
+    Examples
+    --------
+    >>> print(two_layer_thickness())
+    0.81650
+    """
     return float(np.sqrt(2.0 / 3.0) * a)
 
 
@@ -42,7 +58,27 @@ def _square3(name: str, m: np.ndarray) -> np.ndarray:
 def strain(F: ArrayLike, g: ArrayLike) -> np.ndarray:
     """Eq. `strain`: ε_αβ = ½(Σ_γ F_γα F_γβ − g_αβ), with F_γα = ∂u^γ/∂r_α.
 
-    ``F`` has shape (..., 3, 3); ``g`` is (3, 3) or broadcasts against ``F``.
+    Parameters
+    ----------
+    F : array_like
+        (..., 3, 3) deformation gradients.
+    g : array_like
+        The metric, (3, 3) or broadcasting against ``F``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (..., 3, 3) strains ε.
+
+    Raises
+    ------
+    InputError
+        For arrays that are not (..., 3, 3).
+
+    Examples
+    --------
+    >>> print(strain(np.eye(3), np.eye(3)).max())     # at rest
+    0.0
     """
     F_n33 = _square3("F", np.asarray(F, dtype=float))
     g_n33 = _square3("g", np.asarray(g, dtype=float))
@@ -57,6 +93,18 @@ def energy_density(eps: ArrayLike, K: float = 1.0, a: float = 1.0) -> np.ndarray
     gives "−" (docs/paper_notes.md, "continuum_energy: the sign in the 8√2 bracket"),
     and only "−" is invariant under the lattice's 120° rotation about z.
     Only the symmetric part of ``eps`` is used.
+
+    Parameters
+    ----------
+    eps : array_like
+        (..., 3, 3) strains (Eq. `strain`).
+    K, a : float
+        The modulus 𝒦 and the nearest-neighbour distance.
+
+    Returns
+    -------
+    numpy.ndarray
+        (...) energies per atom, in 𝒦a³.
     """
     e_n33 = _square3("eps", np.asarray(eps, dtype=float))
     e_n33 = 0.5 * (e_n33 + np.swapaxes(e_n33, -1, -2))
@@ -88,13 +136,49 @@ def _samples(phidot: ArrayLike, psidot: ArrayLike, theta: ArrayLike):
 def min1_energy(
     phidot: ArrayLike, psidot: ArrayLike, theta: ArrayLike, C1: float = 2.0, C2: float = 3.0
 ) -> float:
-    """Eq. `MIN1`: ∫ dθ (C1/2 φ̇² + C2/2 ψ̇²), by Simpson's rule on the grid ``theta``."""
+    """Eq. `MIN1`: ∫ dθ (C1/2 φ̇² + C2/2 ψ̇²), by Simpson's rule on the grid ``theta``.
+
+    Parameters
+    ----------
+    phidot, psidot : array_like
+        The bending and twisting rates φ̇, ψ̇ sampled on ``theta``.
+    theta : array_like
+        A 1-D grid of ≥ 3 angles (Simpson's rule).
+    C1, C2 : float
+        The bending and twisting stiffnesses (2 and 3 for the paper's lattice).
+
+    Returns
+    -------
+    float
+        E_MIN1.
+
+    Examples
+    --------
+    Constant bending ω = √3 over half a turn:
+
+    >>> theta = np.linspace(0, np.pi, 101)
+    >>> print(min1_energy(np.full(101, 3 ** 0.5), np.zeros(101), theta))
+    9.42478
+    """
     phi_n, psi_n, theta_n = _samples(phidot, psidot, theta)
     return float(simpson(0.5 * C1 * phi_n**2 + 0.5 * C2 * psi_n**2, x=theta_n))
 
 
 def strip_energy_scale(t: float, w: float, R: float, K: float = 1.0, a: float = 1.0) -> float:
-    """2𝒦a t²w/(√3 R): Eq. `dominant` in 𝒦a³ equals this times E_MIN1 with C1 = 2, C2 = 3."""
+    """2𝒦a t²w/(√3 R): Eq. `dominant` in 𝒦a³ equals this times E_MIN1 with C1 = 2, C2 = 3.
+
+    Parameters
+    ----------
+    t, w, R : float
+        The thickness, width and bending radius (R > 0), in units of a.
+    K, a : float
+        The modulus 𝒦 and the nearest-neighbour distance.
+
+    Returns
+    -------
+    float
+        The scale, in 𝒦a³.
+    """
     if not R > 0:
         raise InputError(f"R must be positive, got {R!r}")
     return float(2.0 * K * a * t**2 * w / (np.sqrt(3.0) * R))
@@ -115,6 +199,29 @@ def dominanta_energy(
 
     x is related to θ by Eq. `angle_relation`, √g0 x = Rθ, so dx = R dθ/√g0;
     the prefactor's L and the 1/L of the mean cancel.
+
+    Parameters
+    ----------
+    phidot, psidot : array_like
+        The bending and twisting rates φ̇, ψ̇ sampled on ``theta``.
+    theta : array_like
+        A 1-D grid of ≥ 3 angles (Simpson's rule).
+    g0 : float
+        g0 > 0 of the stretched metric (Eq. `linear_metric`).
+    t, w, R : float
+        The thickness, width and bending radius (R > 0).
+    K, a : float
+        The modulus 𝒦 and the nearest-neighbour distance.
+
+    Returns
+    -------
+    float
+        The energy, in 𝒦a³.
+
+    Raises
+    ------
+    InputError
+        For g0 ≤ 0, R ≤ 0 or samples that do not match ``theta``.
     """
     if not g0 > 0:
         raise InputError(f"g0 must be positive, got {g0!r}")
@@ -140,5 +247,19 @@ def dominant_energy(
 
     This is the paper's numerical convention (g0 set to 1 in Eq. `dominanta`);
     it equals ``strip_energy_scale(t, w, R) * min1_energy(..., C1=2, C2=3)``.
+
+    Parameters
+    ----------
+    phidot, psidot : array_like
+        The bending and twisting rates φ̇, ψ̇ sampled on ``theta``.
+    theta : array_like
+        A 1-D grid of ≥ 3 angles (Simpson's rule).
+    t, w, R, K, a : float
+        As for :func:`dominanta_energy`.
+
+    Returns
+    -------
+    float
+        The energy, in 𝒦a³.
     """
     return dominanta_energy(phidot, psidot, theta, 1.0, t, w, R, K=K, a=a)

@@ -67,6 +67,22 @@ def rhs(theta: float, y: np.ndarray, px: float, C1: float, C2: float) -> np.ndar
 
     u4' = p·r̂2 + (C1 − C2)φ̇ψ̇,  ψ̇' = u4φ̇/C2 + φ̇,
     φ̇' = [p·(r̂1×r̂2) − u4ψ̇]/C1 − ψ̇,  r̂1' = φ̇ r̂3 + r̂2,  r̂2' = ψ̇ r̂3 − r̂1.
+
+    Parameters
+    ----------
+    theta : float
+        The angle θ (the equations do not depend on it).
+    y : numpy.ndarray
+        The nine values (u4, ψ̇, φ̇, r̂1, r̂2).
+    px : float
+        The force p_x.
+    C1, C2 : float
+        The bending and twisting stiffnesses (2 and 3 for the paper's lattice).
+
+    Returns
+    -------
+    numpy.ndarray
+        dy/dθ.
     """
     return _rhs_aug(theta, np.concatenate([np.asarray(y, float)[:_NSTATE], np.zeros(4)]),
                     px, C1, C2)[:_NSTATE]
@@ -156,6 +172,25 @@ class Solution:
     :func:`integrate` has one piece; a :func:`shoot` result has its ``segments``
     on [0, θf/2] and their mirror image 𝓡 on [θf/2, θf].  Lengths are for R = 1
     unless a method takes R.
+
+    Attributes
+    ----------
+    u4, phidot0, px : float
+        The initial values u4(0), φ̇(0) and the force p_x.
+    C1, C2 : float
+        The stiffnesses.
+    theta_f : float
+        The period θf.
+    sqrt_g0 : float
+        √g0 = θf/|l^x(θf)|.
+    nodes : numpy.ndarray
+        Where the dense-output pieces start, and θf.
+    shooting_residual : float
+        The residual of the shooting equations (NaN for :func:`integrate`).
+    segments : int
+        Shooting segments on [0, θf/2].
+    continuity_defect : float
+        The largest jump between segments.
     """
 
     u4: float
@@ -321,6 +356,29 @@ def integrate(
 
     The first zero is θf/2 (docs/paper_notes.md, "The shooting numbers").
     √g0 = θf/|∫0^θf r̂1·x̂ dθ|.
+
+    Parameters
+    ----------
+    u4, phidot0, px : float
+        u4(0), φ̇(0) and the force p_x.
+    C1, C2 : float
+        The bending and twisting stiffnesses (2 and 3 for the paper's lattice).
+    theta_max : float, optional
+        How far to look for the zeros of ψ̇ (default 100).
+    rtol, atol : float
+        The integrator's tolerances.
+
+    Returns
+    -------
+    Solution
+        One period, θf the second zero of ψ̇.
+
+    Raises
+    ------
+    InputError
+        For bad stiffnesses, θ_max ≤ 0, or initial values with ψ̇'(0) = 0.
+    ShootingError
+        When ψ̇ has fewer than two zeros in (0, θ_max].
     """
     _check_C(C1, C2)
     theta_max = 100.0 if theta_max is None else float(theta_max)
@@ -356,6 +414,23 @@ def analytic_initial_values(sqrt_g0: float, C1: float = 2.0, C2: float = 3.0):
 
     ω = 1/√(√g0 − 1), α = −(1 + ω²)/2, θf = 2π/|α|, u4 = C2(α − 1) (from
     Eq. `VAR3;b`), p_x = 0; exact when C1 = C2 (Eq. `GOOD`).
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    C1, C2 : float
+        The bending and twisting stiffnesses (2 and 3 for the paper's lattice).
+
+    Returns
+    -------
+    tuple of float
+        (u4(0), φ̇(0), p_x, θf): the starting guess of :func:`shoot`.
+
+    Examples
+    --------
+    >>> print(analytic_initial_values(4 / 3))    # ω = √3, α = −2, θf = π
+    (-9.0, 1.7320508, 0.0, 3.14159265)
     """
     if not sqrt_g0 > 1:
         raise InputError(f"sqrt_g0 must exceed 1, got {sqrt_g0!r}")
@@ -751,6 +826,39 @@ def iter_continuation(
     A step fails when Gauss–Newton does not converge or the forward check
     exceeds ``check_tol``; steps halve on failure and the generator stops
     quietly when ds < ``ds_min``.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1, fixed along the branch.
+    theta_f_stop : float
+        Stop once θf reaches it.
+    C1, C2 : float
+        The bending and twisting stiffnesses (2 and 3 for the paper's lattice).
+    start : Solution, optional
+        The first solution; default :func:`shoot` at one analytic period.
+    method : {"arclength", "natural", "insert"}
+        The predictor, as above.
+    ds, ds_min, ds_max : float
+        The first, smallest and largest step.
+    segment_length : float
+        The θ length of a shooting segment (math.inf: single shooting).
+    tol, check_tol : float
+        Gauss–Newton's tolerance and the forward check's.
+    max_steps : int
+        At most this many steps.
+    rtol, atol : float
+        The integrator's tolerances.
+
+    Yields
+    ------
+    Solution
+        Each new point of the branch, θf increasing.
+
+    Raises
+    ------
+    InputError
+        For an unknown method or bad values.
     """
     if method not in ("arclength", "natural", "insert"):
         raise InputError(f"method must be 'arclength', 'natural' or 'insert', got {method!r}")
@@ -810,7 +918,22 @@ def continuation(
     callback: Callable[[Solution], None] | None = None,
     **kwargs,
 ) -> list[Solution]:
-    """List of :func:`iter_continuation`; ``callback(sol)`` is called on each new solution."""
+    """List of :func:`iter_continuation`; ``callback(sol)`` is called on each new solution.
+
+    Parameters
+    ----------
+    sqrt_g0, theta_f_stop, C1, C2
+        As for :func:`iter_continuation`.
+    callback : callable, optional
+        Called with each new Solution.
+    **kwargs
+        The other options of :func:`iter_continuation`.
+
+    Returns
+    -------
+    list of Solution
+        The branch, θf increasing.
+    """
     out = []
     for sol in iter_continuation(sqrt_g0, theta_f_stop, C1, C2, **kwargs):
         out.append(sol)
@@ -827,6 +950,25 @@ def solve_period(sqrt_g0: float, theta_f: float, C1: float = 2.0, C2: float = 3.
     at fixed √g0 to θf, then multiple shooting (segments of π/2) from the
     nearest solution: one long wave over a strip of many analytic periods.
     The continuation takes seconds for θf = 2Θ and minutes for θf = 6Θ.
+
+    Parameters
+    ----------
+    sqrt_g0 : float
+        √g0 > 1.
+    theta_f : float
+        The period θf.
+    C1, C2 : float
+        The bending and twisting stiffnesses (2 and 3 for the paper's lattice).
+
+    Returns
+    -------
+    Solution
+        The periodic solution.
+
+    Raises
+    ------
+    ShootingError
+        When shooting does not converge.
     """
     from .analytic import theta_period
 

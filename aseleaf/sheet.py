@@ -43,6 +43,27 @@ def make_sheet(spec: SheetSpec, metric: Metric | dict | str, K: float = 1.0,
     ``start`` names a shape of :mod:`aseleaf.starts` (``noise``, ``seed`` and
     ``options`` are its options); the default is the ideal flat sheet.
     ``contact`` is the calculator's self-contact option (:mod:`aseleaf.contact`).
+
+    Parameters
+    ----------
+    spec : aseleaf.lattice.SheetSpec
+        The lattice.
+    metric : Metric, dict or str
+        The imposed metric (a string is √g_xx(x, y)).
+    K : float
+        The modulus 𝒦 of Eq. `energy2`.
+    start, noise, seed, contact, **options
+        As for :func:`strip`.
+
+    Returns
+    -------
+    ase.Atoms
+        The sheet with its :class:`~aseleaf.calculator.LeafCalculator`.
+
+    Raises
+    ------
+    InputError
+        For a start that does not apply, or a bad metric or contact option.
     """
     metric = parse(metric) if isinstance(metric, str) else from_dict(metric)
     bad = starts.problems(start, spec, metric, {k: v for k, v in options.items()})

@@ -51,7 +51,25 @@ __all__ = ["Start", "STARTS", "INITIALS", "names", "positions", "problems",
 
 @dataclass(frozen=True)
 class Start:
-    """A registered starting shape: its function and where it applies."""
+    """A registered starting shape: its function and where it applies.
+
+    Attributes
+    ----------
+    name : str
+        Its name in configs and ``strip(start=...)``.
+    function : callable
+        ``function(atoms, **options)`` -> (N, 3) positions.
+    geometry : {"strip", "cylinder"} or None
+        The geometry it applies to; None: both.
+    needs_period : bool
+        Only for an x-periodic strip.
+    needs_y_metric : bool
+        Only for √g_xx of y alone, g_xy = 0, g_yy = 1.
+    summary : str
+        One line for ``aseleaf info`` and the docs.
+    check : callable, optional
+        (spec, metric) -> further reasons it cannot start that sheet.
+    """
 
     name: str
     function: Callable[..., np.ndarray]
@@ -115,6 +133,20 @@ def flat(atoms: Atoms, *, noise: float = 1e-3, seed: int | None = 0) -> np.ndarr
     λ = ``atoms.cell[0, 0]``; a cylinder is rolled onto the circle of
     circumference nx·a (radius R∞ = nx·a/2π) about the z axis, material y
     along the axis and the noise radial.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet of :func:`aseleaf.strip` or :func:`aseleaf.cylinder` (its LeafCalculator).
+    noise : float
+        The amplitude of the noise, units of a.
+    seed : int, optional
+        Its seed (None: a fresh one).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions; ``atoms`` is not changed.
     """
     lat = _lattice(atoms)
     spec, X = lat.spec, lat.material_i3
@@ -147,6 +179,24 @@ def analytic(atoms: Atoms, *, n_periods: int | None = None) -> np.ndarray:
     period) so that a whole number of periods fits the cell, keeping the start
     periodic; ``n_periods`` forces that number (1: one long wave over a long
     strip).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet of :func:`aseleaf.strip` or :func:`aseleaf.cylinder` (its LeafCalculator).
+    n_periods : int, optional
+        Waves over the strip; default the whole number nearest θ/Θ.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions; ``atoms`` is not changed.
+
+    Raises
+    ------
+    InputError
+        For a strip not compressed into its period (√g0 ≤ 1) or √g_xx not
+        falling with y.
     """
     from .analytic import strip_positions, theta_period
 
@@ -184,8 +234,23 @@ def taper_profile(lat: Lattice) -> dict[str, np.ndarray]:
     and z(y) = ∫ √(1 − r'²) dy. Where r0 is no steeper than that (bound ≤ 1,
     Eq. `G-B6`) r = r0: the axisymmetric embedding of the metric. Where it is
     steeper (the rim above the bound) the rows start shorter than their rest
-    length: compressed, never stretched. Returns y, r0, r, z and the unit
-    tangent (dr, dz)/dy of the meridian at each row.
+    length: compressed, never stretched.
+
+    Parameters
+    ----------
+    lat : aseleaf.lattice.Lattice
+        A cylinder's lattice.
+
+    Returns
+    -------
+    dict
+        ``y``, ``r0``, ``r``, ``z`` and ``tangent`` (the unit (dr, dz)/dy of
+        the meridian) per row, and ``row_i``, each atom's row.
+
+    Raises
+    ------
+    InputError
+        For a strip.
     """
     spec = lat.spec
     if spec.geometry != "cylinder":
@@ -208,6 +273,20 @@ def taper(atoms: Atoms, *, noise: float = 1e-3, seed: int | None = 0) -> np.ndar
     An atom at material (x, y, Z) sits at angle 2πx/(nx·a) on the meridian
     point of its row, moved by Z along the meridian's normal, with seeded
     radial noise of amplitude ``noise``·a to let it buckle.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet of :func:`aseleaf.strip` or :func:`aseleaf.cylinder` (its LeafCalculator).
+    noise : float
+        The radial noise, units of a.
+    seed : int, optional
+        Its seed.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions; ``atoms`` is not changed.
     """
     lat = _lattice(atoms)
     p = taper_profile(lat)
@@ -274,6 +353,24 @@ def waves(atoms: Atoms, *, modes=((2, 1.0, math.inf),), seed: int | None = 0,
     flat. The phases φ_m are drawn from ``seed``, as is z-noise of amplitude
     ``noise``·a. This lets a sheet whose edge is far longer than its period
     (Fig. `Membrane_setup`) start with its rows at rest instead of crushed.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet of :func:`aseleaf.strip` or :func:`aseleaf.cylinder` (its LeafCalculator).
+    modes : sequence of (int, float, float)
+        (m, A, ℓ) of each mode.
+    seed : int, optional
+        Seeds the phases φ_m and the noise.
+    noise : float
+        z noise, units of a.
+    samples : int
+        Points along each row's arc length.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions; ``atoms`` is not changed.
     """
     lat = _lattice(atoms)
     spec, X = lat.spec, lat.material_i3
@@ -347,6 +444,18 @@ def elastica(atoms: Atoms, *, waves: int | None = None) -> np.ndarray:
     leaves the plane. The bending and torsion coefficients are the two-layer
     lattice's, C1:C2 = 2:3. A wave longer than one analytic period is reached by
     continuation along the branch, which takes minutes for six periods.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet of :func:`aseleaf.strip` or :func:`aseleaf.cylinder` (its LeafCalculator).
+    waves : int, optional
+        Waves over the strip; default one per analytic period.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions; ``atoms`` is not changed.
     """
     from . import elastica as el
     from .analytic import theta_period
@@ -422,6 +531,23 @@ def refine(atoms: Atoms, *, coarse: Atoms | str | None = None) -> np.ndarray:
     metric whose lengths scale with the sheet (decay lengths × f), the
     coarse sheet's stretching and bending are carried over: this is the
     coarse-to-fine start for a sheet too large to relax from scratch.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet of :func:`aseleaf.strip` or :func:`aseleaf.cylinder` (its LeafCalculator).
+    coarse : ase.Atoms or str
+        The relaxed coarse strip, or its trajectory.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions; ``atoms`` is not changed.
+
+    Raises
+    ------
+    InputError
+        Without ``coarse``, or for one whose size is not this sheet's over f.
     """
     if coarse is None:
         raise InputError("the 'refine' start needs coarse=: a relaxed x-periodic strip "
@@ -475,6 +601,17 @@ INITIALS = ("current", *STARTS)
 
 
 def names() -> list[str]:
+    """The registered starts' names.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> names()
+    ['flat', 'analytic', 'taper', 'waves', 'elastica', 'refine']
+    """
     return list(STARTS)
 
 
@@ -502,7 +639,24 @@ def applicable(spec: SheetSpec, metric: Metric | dict) -> list[str]:
 
 def problems(name: str, spec: SheetSpec, metric: Metric | dict,
              options: dict[str, Any] | None = None) -> list[str]:
-    """Why start ``name`` with ``options`` cannot start ``spec`` (empty when it can)."""
+    """Why start ``name`` with ``options`` cannot start ``spec`` (empty when it can).
+
+    Parameters
+    ----------
+    name : str
+        A start.
+    spec : aseleaf.lattice.SheetSpec
+        The sheet.
+    metric : Metric or dict
+        Its metric.
+    options : dict, optional
+        The start's options.
+
+    Returns
+    -------
+    list of str
+        One sentence per problem, naming the starts that would apply.
+    """
     if not isinstance(name, str) or name not in STARTS:
         return [f"unknown start {name!r}; valid starts are {', '.join(STARTS)}"]
     return STARTS[name].problems(spec, metric, options or {})
@@ -514,6 +668,25 @@ def positions(atoms: Atoms, name: str, **options) -> np.ndarray:
     Options the start does not take are an error, except ``noise`` and
     ``seed``, which are dropped for a start that draws nothing at random
     (so :func:`aseleaf.relax` can pass its seed and noise to every start).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet of :func:`aseleaf.strip` or :func:`aseleaf.cylinder` (its LeafCalculator).
+    name : str
+        A start of :func:`names`.
+    **options
+        Its options.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions; ``atoms`` is not changed.
+
+    Raises
+    ------
+    InputError
+        For an unknown start, one that does not apply, or an unknown option.
     """
     start = get(name)
     lat = _lattice(atoms)

@@ -27,7 +27,24 @@ __all__ = ["PaperStrip", "PAPER", "analytic_energy", "euler_lagrange", "sheet",
 
 @dataclass(frozen=True)
 class PaperStrip:
-    """A strip of ``periods`` paper periods: L = 200·periods, λ = 150·periods."""
+    """A strip of ``periods`` paper periods: L = 200·periods, λ = 150·periods.
+
+    Parameters
+    ----------
+    periods : int
+        Analytic periods along the strip (1 and 3 in Fig. `strip_comparison`).
+    nx_per_period : int
+        Atoms per row per period, L1 = 200.
+    ny : int
+        Rows (the paper's 12).
+    sqrt_g0 : float
+        √g0 = L/λ.
+
+    Examples
+    --------
+    >>> print(PAPER.L, PAPER.period, PAPER.R)
+    200.0 150.0 63.662
+    """
 
     periods: int = 1
     nx_per_period: int = 200
@@ -36,10 +53,12 @@ class PaperStrip:
 
     @property
     def L(self) -> float:
+        """The material length L, units of a."""
         return float(self.nx_per_period * self.periods)
 
     @property
     def period(self) -> float:
+        """The x period λ = L/√g0."""
         return self.L / self.sqrt_g0
 
     @property
@@ -49,10 +68,12 @@ class PaperStrip:
 
     @property
     def w(self) -> float:
+        """The width w = (ny − 1)·√3/2."""
         return (self.ny - 1) * ROW
 
     @property
     def t(self) -> float:
+        """The thickness t of two layers (:func:`aseleaf.continuum.two_layer_thickness`)."""
         return continuum.two_layer_thickness()
 
 
@@ -60,7 +81,25 @@ PAPER = PaperStrip()
 
 
 def analytic_energy(s: PaperStrip = PAPER, n: int = 4001) -> float:
-    """Eq. `dominant` for φ̇ = ω cos αθ, ψ̇ = ω sin αθ over the strip (paper: 1.3571 𝒦a³)."""
+    """Eq. `dominant` for φ̇ = ω cos αθ, ψ̇ = ω sin αθ over the strip (paper: 1.3571 𝒦a³).
+
+    Parameters
+    ----------
+    s : PaperStrip
+        The strip (default :data:`PAPER`, the strip of Fig. `strip_comparison`).
+    n : int
+        Simpson points.
+
+    Returns
+    -------
+    float
+        The energy of the analytic shape, 𝒦a³.
+
+    Examples
+    --------
+    >>> print(analytic_energy())
+    1.3571
+    """
     w, al = analytic.omega(s.sqrt_g0), analytic.alpha(analytic.omega(s.sqrt_g0))
     theta = np.linspace(0.0, s.periods * analytic.theta_period(s.sqrt_g0), n)
     return continuum.dominant_energy(w * np.cos(al * theta), w * np.sin(al * theta), theta,
@@ -74,6 +113,18 @@ def euler_lagrange(s: PaperStrip = PAPER, waves: int | None = None) -> elastica.
     1.3557 𝒦a³ per period for the paper's strip); ``waves=1`` is one long wave
     over the whole strip, θf = periods·2π/|α|, reached by continuation along
     the branch at fixed √g0.
+
+    Parameters
+    ----------
+    s : PaperStrip
+        The strip (default :data:`PAPER`, the strip of Fig. `strip_comparison`).
+    waves : int, optional
+        Waves along the strip.
+
+    Returns
+    -------
+    aseleaf.elastica.Solution
+        The solution of one wave.
     """
     theta_f = analytic.theta_period(s.sqrt_g0) * s.periods / (s.periods if waves is None
                                                                else waves)
@@ -81,12 +132,38 @@ def euler_lagrange(s: PaperStrip = PAPER, waves: int | None = None) -> elastica.
 
 
 def sheet(s: PaperStrip = PAPER):
-    """The lattice strip, calculator attached, positions flat."""
+    """The lattice strip, calculator attached, positions flat.
+
+    Parameters
+    ----------
+    s : PaperStrip
+        The strip (default :data:`PAPER`, the strip of Fig. `strip_comparison`).
+
+    Returns
+    -------
+    ase.Atoms
+        L × ny × 2 atoms, √g_xx = 1 − y/R, period λ.
+    """
     return strip(nx=int(s.L), ny=s.ny, metric=Linear(1.0, s.R), period=s.period)
 
 
 def el_positions(atoms, sol: elastica.Solution, s: PaperStrip = PAPER) -> np.ndarray:
-    """The Euler–Lagrange shape mapped onto the lattice, u = l + r̂2 y + r̂3 z (Eq. `uform2`)."""
+    """The Euler–Lagrange shape mapped onto the lattice, u = l + r̂2 y + r̂3 z (Eq. `uform2`).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The strip of :func:`sheet` (its ``material`` array).
+    sol : aseleaf.elastica.Solution
+        The shape (:func:`euler_lagrange`).
+    s : PaperStrip
+        The strip (default :data:`PAPER`, the strip of Fig. `strip_comparison`).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions.
+    """
     return frame_positions(atoms.get_array("material"), s.R, lambda th: sol.frame(th, s.R))
 
 
@@ -95,6 +172,18 @@ def centre_curve(atoms, a: float = 1.0) -> np.ndarray:
 
     Every bin holds the same mix of rows, so the curve is smooth; it is the centre
     line up to O(w²/R) (the mean over y of the cross-section).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet with its ``material`` array.
+    a : float
+        The bin width in material x.
+
+    Returns
+    -------
+    numpy.ndarray
+        (nx, 3), one point per column.
     """
     X = atoms.get_array("material")
     col = np.floor(X[:, 0] / a + 1e-9).astype(int)
@@ -104,7 +193,26 @@ def centre_curve(atoms, a: float = 1.0) -> np.ndarray:
 
 def compare(s: PaperStrip = PAPER, fmax: float = 1e-4, steps: int = 20_000,
             trajectory=None, progress: bool | None = False) -> dict[str, Any]:
-    """The three energies side by side, with the lattice energy of each shape."""
+    """The three energies of Fig. `strip_comparison`, with the lattice energy of each shape.
+
+    Parameters
+    ----------
+    s : PaperStrip
+        The strip (default :data:`PAPER`, the strip of Fig. `strip_comparison`).
+    fmax, steps : float, int
+        The direct relaxation's (FIRE) target and budget.
+    trajectory : str or Path, optional
+        Where the relaxation writes its frames.
+    progress : bool, optional
+        Show the relaxation's progress.
+
+    Returns
+    -------
+    dict
+        ``analytic_dominant``, ``euler_lagrange_dominant`` (one period),
+        ``lattice_energy_of_*_shape``, ``direct`` (the relaxation's summary)
+        and ``paper``, the paper's numbers; ``_atoms`` and ``_solution``.
+    """
     from .relax import relax
 
     sol = euler_lagrange(s) if s.periods == 1 else None

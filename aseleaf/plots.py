@@ -36,7 +36,17 @@ CMAPS = {"height": "viridis", "energy": "magma", "overlaps": "coolwarm"}
 
 
 def new_figure(**kwargs) -> Figure:
-    """A figure not registered with pyplot (so nothing needs a display or closing)."""
+    """A figure not registered with pyplot (so nothing needs a display or closing).
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`matplotlib.figure.Figure` (``figsize``, ``dpi``, ...).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from matplotlib.figure import Figure
 
     return Figure(**kwargs)
@@ -55,6 +65,7 @@ def quick_note(quick: bool, fmax: float, converged: bool, target: float | None =
 
 
 def check_suffix(path: str | Path) -> Path:
+    """``path`` as a Path, or an :class:`InputError` unless it ends in .png or .pdf."""
     path = Path(path)
     if path.suffix.lower() not in FORMATS:
         raise InputError(f"cannot save a picture as {str(path)!r}: unknown suffix "
@@ -63,7 +74,27 @@ def check_suffix(path: str | Path) -> Path:
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
-    """Save ``fig`` to ``path`` (.png or .pdf) through a temporary file and a rename."""
+    """Save ``fig`` to ``path`` (.png or .pdf) through a temporary file and a rename.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or Path
+        A .png or .pdf file; its folder is made if missing.
+    dpi : int
+        Resolution of a PNG.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        For another suffix.
+    """
     from .io import AtomicPath
 
     path = check_suffix(path)
@@ -88,7 +119,24 @@ def _view_vector(elev: float, azim: float) -> np.ndarray:
 
 def shade(rgba_f4: np.ndarray, normal_f3: np.ndarray, light_3: np.ndarray, eye_3: np.ndarray,
           ambient: float = 0.4) -> np.ndarray:
-    """Two-sided Lambert shading plus a little specular light of face colours."""
+    """Two-sided Lambert shading plus a little specular light of face colours.
+
+    Parameters
+    ----------
+    rgba_f4 : numpy.ndarray
+        (F, 4) face colours.
+    normal_f3 : numpy.ndarray
+        (F, 3) face normals (either orientation).
+    light_3, eye_3 : numpy.ndarray
+        Unit vectors towards the light and the eye.
+    ambient : float
+        The unlit share of the colour.
+
+    Returns
+    -------
+    numpy.ndarray
+        (F, 4) shaded colours.
+    """
     n_f3 = normal_f3 * np.where(normal_f3 @ eye_3 < 0, -1.0, 1.0)[:, None]
     diffuse_f = np.clip(n_f3 @ light_3, 0.0, 1.0)
     half_3 = light_3 + eye_3
@@ -121,6 +169,52 @@ def render_sheet(atoms: Atoms, path_or_ax: str | Path | Axes,
     and saved and the path returned; with a 3-D Axes the sheet is drawn into it and
     the Axes returned. ``zoom`` scales the box in its Axes (matplotlib's default
     leaves a wide margin). ``colorbar`` may be an Axes to draw the colour bar into.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet with its LeafCalculator (strip or cylinder).
+    path_or_ax : str, Path or mpl_toolkits.mplot3d.axes3d.Axes3D
+        Where to draw, as above.
+    color_by : str or numpy.ndarray
+        What colours the faces.
+    elev, azim : float
+        The view, degrees.
+    vmin, vmax : float, optional
+        The colour range; default the data's.
+    cmap : str, optional
+        A matplotlib colour map.
+    light : tuple of float
+        (azimuth, elevation) of the light relative to the view, degrees.
+    colorbar : bool or matplotlib.axes.Axes
+        Draw a colour bar (into this Axes).
+    title : str, optional
+        The title.
+    axes : bool
+        Draw the 3-D axes.
+    tiles : int
+        Periods of an x-periodic strip side by side.
+    zoom : float
+        Scale of the box in its Axes.
+    figsize : tuple of float
+        Inches, with a path.
+    dpi : int
+        Resolution of a PNG.
+    frame : tuple of numpy.ndarray, optional
+        (origin_3, basis_33) of another frame.
+    label : str, optional
+        The colour bar's label.
+
+    Returns
+    -------
+    Path or Axes
+        The file written, or the Axes drawn into.
+
+    Raises
+    ------
+    InputError
+        For an unknown ``color_by``, a bad suffix, or ``tiles`` > 1 on a sheet
+        that is not an x-periodic strip.
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -149,6 +243,22 @@ def sheet_surface(atoms: Atoms, color_by: str | np.ndarray = "height", tiles: in
 
     ``tiles`` periods of an x-periodic strip, then mapped into ``frame``
     (see :func:`render_sheet`); ``value_f`` is ``color_by`` averaged over each face.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The sheet.
+    color_by, tiles, frame
+        As for :func:`render_sheet`.
+
+    Returns
+    -------
+    verts_v3 : numpy.ndarray
+        (V, 3) vertices.
+    faces_f3 : numpy.ndarray
+        (F, 3) triangles.
+    value_f : numpy.ndarray
+        (F,) the colouring value per face.
     """
     value_i = mesh.atom_values(atoms, color_by)
     verts_v3 = mesh.vertices(atoms)
@@ -186,8 +296,28 @@ def _in_frame(verts_v3: np.ndarray, frame: tuple[np.ndarray, np.ndarray]) -> np.
 def shaded_triangles(verts_v3: np.ndarray, faces_f3: np.ndarray, value_f: np.ndarray,
                      value_range: tuple[float, float], cmap: str, elev: float, azim: float,
                      light: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """(tri_f33, rgba_f4): each face's corners and its colour, ``value_f`` through ``cmap``
-    on ``value_range`` lit by :func:`shade` (``light`` relative to the view (elev, azim))."""
+    """Each face's corners and its colour, lit by :func:`shade`.
+
+    Parameters
+    ----------
+    verts_v3, faces_f3, value_f : numpy.ndarray
+        The mesh and its values (:func:`sheet_surface`).
+    value_range : tuple of float
+        (vmin, vmax) of the colour map.
+    cmap : str
+        A matplotlib colour map.
+    elev, azim : float
+        The view, degrees.
+    light : tuple of float
+        (azimuth, elevation) of the light relative to the view.
+
+    Returns
+    -------
+    tri_f33 : numpy.ndarray
+        (F, 3, 3) corners.
+    rgba_f4 : numpy.ndarray
+        (F, 4) colours.
+    """
     import matplotlib
 
     lo, hi = value_range
@@ -251,7 +381,24 @@ def material_plane(atoms: Atoms, ax: Axes, color_by: str | np.ndarray = "height"
 
     The lower panel of Fig. `Membrane_setup`. ``horizontal`` says which material
     axis runs across the panel ("x" or "y"; the paper puts y = 0 on the left).
-    Returns the matplotlib TriMesh/collection drawn.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The sheet.
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    color_by, vmin, vmax, cmap
+        As for :func:`render_sheet`.
+    horizontal : {"x", "y"}
+        The material axis across the panel.
+    colorbar : bool
+        Draw a colour bar.
+
+    Returns
+    -------
+    matplotlib.collections.Collection
+        The TriMesh (or collection) drawn.
     """
     from matplotlib.tri import Triangulation
 
@@ -334,6 +481,22 @@ def convergence(traj_path: str | Path, out_path: str | Path, interval: int | Non
 
     ``out_path`` is .png or .pdf; see :func:`read_convergence` for the rows.
     The title names the run (the trajectory's folder and file).
+
+    Parameters
+    ----------
+    traj_path : str or Path
+        A trajectory written by :func:`aseleaf.relax`.
+    out_path : str or Path
+        The picture.
+    interval : int, optional
+        Steps between frames, if the trajectory does not say.
+    dpi : int
+        Resolution of a PNG.
+
+    Returns
+    -------
+    Path
+        ``out_path``.
     """
     out_path = check_suffix(out_path)
     data = read_convergence(traj_path, interval)

@@ -27,9 +27,29 @@ ONSET_AMPLITUDE = 0.3
 
 def first_onset(rows: Iterable[dict[str, Any]], a: float = 1.0,
                 amplitude: float = ONSET_AMPLITUDE) -> dict[str, Any] | None:
-    """The first of ``rows`` (each with ``ripples`` and ``amplitude``, the rim's of one
-    frame) whose rim has ripples and an amplitude of at least ``amplitude`` a; None if
-    none does. Read lazily: rows after it are not computed."""
+    """The first frame whose rim has ripples of at least ``amplitude``·a.
+
+    Read lazily: rows after it are not computed.
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        One per frame, each with the rim's ``ripples`` and ``amplitude``.
+    a : float
+        The lattice spacing.
+    amplitude : float
+        The onset amplitude, units of a.
+
+    Returns
+    -------
+    dict or None
+        That row; None if no row has ripples that large.
+
+    Examples
+    --------
+    >>> first_onset([{"ripples": 0, "amplitude": 0.0}, {"ripples": 9, "amplitude": 0.8}])
+    {'ripples': 9, 'amplitude': 0.8}
+    """
     return next((h for h in rows if h["ripples"] > 0 and h["amplitude"] >= amplitude * a),
                 None)
 
@@ -51,6 +71,19 @@ class Buckling:
     ``onset_step`` is the first recorded step with ripples and an amplitude of
     at least ``onset_amplitude`` (None if never), ``onset_ripples`` the count
     there: the waves the instability chose before they coarsen.
+
+    Attributes
+    ----------
+    stages : list of dict
+        Per stage, as above.
+    history : list of dict
+        Per recorded frame, as above.
+    onset_step : int or None
+        The onset of ripples.
+    onset_ripples : int
+        The ripples there.
+    wall_s : float
+        Wall time.
     """
 
     stages: list[dict[str, Any]]
@@ -61,9 +94,11 @@ class Buckling:
 
     @property
     def steps(self) -> int:
+        """Steps over all stages."""
         return sum(s["steps"] for s in self.stages)
 
     def todict(self) -> dict[str, Any]:
+        """The fields and :attr:`steps` as a JSON-ready dict."""
         return {"stages": self.stages, "history": self.history, "onset_step": self.onset_step,
                 "onset_ripples": self.onset_ripples, "wall_s": self.wall_s,
                 "steps": self.steps}
@@ -99,6 +134,31 @@ def buckle(atoms: Atoms, stages: Sequence[tuple[str, float, int]] = STAGES,
     there (``stageK.npz``) and a second call resumes: finished stages return
     at once, the one that was stopped continues step for step. ``atoms`` is
     left at the end of the last stage.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A cylinder of :func:`aseleaf.cylinder`; moved in place.
+    stages : sequence of (str, float, int)
+        (optimizer, fmax, steps) per stage.
+    trajectories : sequence of str or Path, optional
+        One trajectory per stage.
+    every : int
+        Steps between recorded frames.
+    onset_amplitude : float
+        The amplitude, units of a, at which ripples count as begun.
+    checkpoint_dir : str or Path, optional
+        Where the stages checkpoint and resume.
+
+    Returns
+    -------
+    Buckling
+        The stages, the history and the onset.
+
+    Raises
+    ------
+    InputError
+        For a strip, or bad stages.
     """
     import tempfile
 

@@ -25,7 +25,25 @@ __all__ = ["cylinder_sheet", "cylinder_radius", "mid_surface", "as_grid", "grid_
 
 
 def cylinder_sheet(atoms: Atoms) -> tuple[dict[str, Any], Metric]:
-    """(sheet, metric) of a cylinder's Atoms; anything else is refused with an InputError."""
+    """(sheet, metric) of a cylinder's Atoms; anything else is refused.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A cylinder of :func:`aseleaf.cylinder` or :func:`aseleaf.load`.
+
+    Returns
+    -------
+    sheet : dict
+        Its :class:`~aseleaf.lattice.SheetSpec` fields.
+    metric : aseleaf.metric.Metric
+        Its metric.
+
+    Raises
+    ------
+    InputError
+        For Atoms without a LeafCalculator, or a strip.
+    """
     params = getattr(getattr(atoms, "calc", None), "parameters", None) or {}
     sheet = params.get("sheet")
     if not sheet or "metric" not in params:
@@ -39,7 +57,23 @@ def cylinder_sheet(atoms: Atoms) -> tuple[dict[str, Any], Metric]:
 
 
 def cylinder_radius(sheet: dict[str, Any]) -> float:
-    """R∞ = nx·a/2π, the radius at which √g_xx = 1."""
+    """R∞ = nx·a/2π, the radius at which √g_xx = 1.
+
+    Parameters
+    ----------
+    sheet : dict
+        The sheet's fields (``nx``, ``a``).
+
+    Returns
+    -------
+    float
+        R∞.
+
+    Examples
+    --------
+    >>> print(cylinder_radius({"nx": 300}))          # Fig. `trumpet`
+    47.746
+    """
     return sheet["nx"] * sheet.get("a", 1.0) / (2 * math.pi)
 
 
@@ -48,6 +82,23 @@ def mid_surface(atoms: Atoms) -> tuple[np.ndarray, np.ndarray]:
 
     Row 0 is the rim. The material y of a row is that of its mid-surface
     vertices (for two layers a/(2√3) above the row of layer 0).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A cylinder of :func:`aseleaf.cylinder` or :func:`aseleaf.load`.
+
+    Returns
+    -------
+    grid_ji3 : numpy.ndarray
+        (ny, nx, 3) mid-surface vertices.
+    y_j : numpy.ndarray
+        (ny,) material y of each row.
+
+    Raises
+    ------
+    InputError
+        For a strip, or atoms not in the lattice's order.
     """
     cylinder_sheet(atoms)
     nx, ny, _, _, _ = mesh.grid_shape(atoms)
@@ -59,7 +110,23 @@ def mid_surface(atoms: Atoms) -> tuple[np.ndarray, np.ndarray]:
 
 
 def as_grid(surface: Atoms | np.ndarray) -> np.ndarray:
-    """The mid-surface grid (ny ≥ 2, nx ≥ 3, 3) of a cylinder's Atoms, or a grid checked."""
+    """The mid-surface grid (ny ≥ 2, nx ≥ 3, 3) of a cylinder's Atoms, or a grid checked.
+
+    Parameters
+    ----------
+    surface : ase.Atoms or numpy.ndarray
+        A cylinder, or a grid (ny, nx, 3).
+
+    Returns
+    -------
+    numpy.ndarray
+        The grid.
+
+    Raises
+    ------
+    InputError
+        For a grid of another shape.
+    """
     if isinstance(surface, Atoms):
         return mid_surface(surface)[0]
     grid_ji3 = np.asarray(surface, dtype=float)
@@ -71,6 +138,17 @@ def as_grid(surface: Atoms | np.ndarray) -> np.ndarray:
 
 
 def grid_faces(grid_ji3: np.ndarray) -> np.ndarray:
-    """Triangles (F, 3) of the grid, closed in x: :func:`aseleaf.mesh.faces` of a cylinder."""
+    """Triangles (F, 3) of the grid, closed in x: :func:`aseleaf.mesh.faces` of a cylinder.
+
+    Parameters
+    ----------
+    grid_ji3 : numpy.ndarray
+        (ny, nx, 3) mid-surface grid.
+
+    Returns
+    -------
+    numpy.ndarray
+        (F, 3) vertex indices into the flattened grid.
+    """
     ny, nx, _ = grid_ji3.shape
     return mesh.faces(nx, ny, closed_seam=True)

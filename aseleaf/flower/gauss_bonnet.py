@@ -57,6 +57,32 @@ def gauss_bonnet_bound(metric: Metric | dict, R_inf: float, y: float = 0.0) -> f
     ``R_inf`` is the radius where √g_xx = 1, nx·a/2π for :func:`aseleaf.cylinder`.
     For Fig. `trumpet`, R∞ = 300/2π: √g_xx = 1/(1 + 2πy/300) gives 1 and
     1/(1 + y/2) gives 23.87.
+
+    Parameters
+    ----------
+    metric : Metric or dict
+        A metric whose √g_xx depends on y alone.
+    R_inf : float
+        R∞ > 0.
+    y : float
+        The rim's material y.
+
+    Returns
+    -------
+    float
+        The bound.
+
+    Raises
+    ------
+    InputError
+        For a metric without √g_xx(y), or a bad radius.
+
+    Examples
+    --------
+    >>> import math
+    >>> from aseleaf.metric import parse
+    >>> print(gauss_bonnet_bound(parse("1/(1 + y/2)"), R_inf=300 / (2 * math.pi)))
+    23.87
     """
     metric = from_dict(metric)
     _check_radius(R_inf)
@@ -78,6 +104,20 @@ def axisymmetric_profile(metric: Metric | dict, R_inf: float,
     at the first y and growing along the meridian; it exists only where the
     bound of Eq. `G-B6` is ≤ 1. The exact embedding the tests check
     Gauss–Bonnet against.
+
+    Parameters
+    ----------
+    metric : Metric or dict
+        A metric whose √g_xx depends on y alone.
+    R_inf : float
+        R∞ > 0.
+    y_j : numpy.ndarray
+        Ascending material y of the rows.
+
+    Returns
+    -------
+    r_j, z_j : numpy.ndarray
+        Radius and height of each row.
     """
     from scipy.integrate import cumulative_trapezoid
 
@@ -103,7 +143,20 @@ def axisymmetric_profile(metric: Metric | dict, R_inf: float,
 # Both sides of Eq. `G-B` on the mesh of the mid-surface
 # ---------------------------------------------------------------------------
 def angle_sums(vertices_v3: np.ndarray, faces_f3: np.ndarray) -> np.ndarray:
-    """Σ of the triangle corner angles at each vertex (the angle-defect ingredient of Eq. `G-B`)."""
+    """Σ of the triangle corner angles at each vertex (the angle-defect ingredient of Eq. `G-B`).
+
+    Parameters
+    ----------
+    vertices_v3 : numpy.ndarray
+        (V, 3) vertices.
+    faces_f3 : numpy.ndarray
+        (F, 3) triangles.
+
+    Returns
+    -------
+    numpy.ndarray
+        (V,) angle sums, radians: 2π at an interior vertex of a flat mesh.
+    """
     theta_v = np.zeros(len(vertices_v3))
     for c in range(3):
         a, b, d = faces_f3[:, c], faces_f3[:, (c + 1) % 3], faces_f3[:, (c + 2) % 3]
@@ -129,6 +182,17 @@ class GaussBonnet:
     +2πR∞ ∂√g_xx/∂y at the far end, taken half a row inside each boundary
     because a boundary vertex's angle defect also holds the curvature of the
     half row of triangles next to it.
+
+    Attributes
+    ----------
+    K_total : float
+        ∫K dA of the mesh.
+    kg_rim, kg_far : float
+        ∮κ_g ds around the rim and the far end.
+    residual : float
+        K_total + kg_rim + kg_far (≈ 0).
+    K_metric, kg_rim_metric, kg_far_metric : float or None
+        What the metric prescribes (None without one).
     """
 
     K_total: float
@@ -151,6 +215,22 @@ def gauss_bonnet(surface: Atoms | np.ndarray, metric: Metric | dict | None = Non
     a mid-surface grid (ny, nx, 3) with row 0 the rim; give ``metric``,
     ``R_inf`` and the rows' material ``y_j`` to get the metric's predictions
     (Eqs. `G-B3`–`G-B5`). The mesh is :func:`aseleaf.flower.cylinder_grid.grid_faces`.
+
+    Parameters
+    ----------
+    surface : ase.Atoms or numpy.ndarray
+        A relaxed cylinder, or its mid-surface grid (ny, nx, 3), row 0 the rim.
+    metric : Metric or dict, optional
+        With a grid: the metric whose predictions to add.
+    R_inf : float, optional
+        With a grid and ``metric``: R∞.
+    y_j : numpy.ndarray, optional
+        With a grid and ``metric``: the rows' material y.
+
+    Returns
+    -------
+    GaussBonnet
+        Both sides of Eq. `G-B`, and the metric's predictions when known.
     """
     if isinstance(surface, Atoms):
         sheet, metric = cylinder_sheet(surface)

@@ -37,6 +37,15 @@ class Rim:
     centroid, ``radius_r`` the distance from the axis, ``phi_r`` the angle
     about it (unwrapped, increasing along material x), ``normal_r3`` the
     surface's unit normals.
+
+    Attributes
+    ----------
+    points_r3, normal_r3 : numpy.ndarray
+        (n_r, 3) rim points and the surface's unit normals there.
+    center_3, axis_3 : numpy.ndarray
+        The rim's centroid and the unit axis.
+    phi_r, height_r, radius_r : numpy.ndarray
+        (n_r,) angle, axial coordinate and distance from the axis.
     """
 
     points_r3: np.ndarray
@@ -110,7 +119,17 @@ def _vertex_normals(vertices_v3: np.ndarray, faces_f3: np.ndarray) -> np.ndarray
 
 
 def rim_curve(surface: Atoms | np.ndarray) -> Rim:
-    """The rim (row 0 of the mid-surface, ordered along material x) about the fitted axis."""
+    """The rim (row 0 of the mid-surface, ordered along material x) about the fitted axis.
+
+    Parameters
+    ----------
+    surface : ase.Atoms or numpy.ndarray
+        A relaxed cylinder, or its mid-surface grid (ny, nx, 3), row 0 the rim.
+
+    Returns
+    -------
+    Rim
+    """
     grid_ji3 = as_grid(surface)
     ny, nx, _ = grid_ji3.shape
     normal_r3 = _vertex_normals(grid_ji3.reshape(-1, 3),
@@ -130,6 +149,18 @@ def rim_planarity(surface: Atoms | np.ndarray | Rim, tol: float = 0.01) -> dict[
     at the rim: 1 when the sheet at the rim lies in the plane perpendicular
     to the axis, the equality case of Eq. `G-B2`; 0 for a straight cylinder),
     ``radius`` (mean rim radius) and ``planar`` = height_ptp < tol·radius.
+
+    Parameters
+    ----------
+    surface : ase.Atoms, numpy.ndarray or Rim
+        A relaxed cylinder, its mid-surface grid, or its rim.
+    tol : float
+        ``planar`` tolerance, relative to the radius.
+
+    Returns
+    -------
+    dict
+        The measures above.
     """
     rim = surface if isinstance(surface, Rim) else rim_curve(surface)
     if not (isinstance(tol, int | float) and tol > 0):
@@ -161,7 +192,28 @@ def _ripple_signal(rim: Rim) -> np.ndarray:
 
 
 def rim_spectrum(phi_r: np.ndarray, signal_r: np.ndarray, m_max: int | None = None) -> np.ndarray:
-    """|c_m| for m = 0..m_max of a signal sampled around a closed curve (trapezoid in φ)."""
+    """|c_m| for m = 0..m_max of a signal sampled around a closed curve (trapezoid in φ).
+
+    Parameters
+    ----------
+    phi_r : numpy.ndarray
+        Increasing angles covering one turn (not necessarily evenly).
+    signal_r : numpy.ndarray
+        The signal at them.
+    m_max : int, optional
+        The largest mode; default half the samples.
+
+    Returns
+    -------
+    numpy.ndarray
+        (m_max + 1,) amplitudes: a cosine of amplitude A in mode m gives A at m.
+
+    Examples
+    --------
+    >>> phi = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    >>> print(rim_spectrum(phi, 0.5 * np.cos(5 * phi), m_max=6).round(6) + 0.0)
+    [0.  0.  0.  0.  0.  0.5 0. ]
+    """
     phi_r = np.asarray(phi_r, dtype=float)
     s_r = np.asarray(signal_r, dtype=float)
     m_max = len(s_r) // 2 if m_max is None else int(m_max)
@@ -186,6 +238,28 @@ def count_waves(phi_r: np.ndarray, signal_r: np.ndarray, threshold: float = RIPP
     is not raised by a few sharp folds); waves = changes / 2. Returns 0 when
     the amplitude max|s| is below ``threshold`` (same length unit as the
     signal).
+
+    Parameters
+    ----------
+    phi_r, signal_r : numpy.ndarray
+        The signal around one turn.
+    threshold : float
+        The smallest amplitude that counts.
+    hysteresis : float
+        The Schmitt trigger's level, in units of √2·rms.
+    smooth : int, optional
+        The highest mode kept.
+
+    Returns
+    -------
+    int
+        The number of waves.
+
+    Examples
+    --------
+    >>> phi = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    >>> count_waves(phi, np.cos(7 * phi) + 0.05 * np.sin(31 * phi))
+    7
     """
     phi_r = np.asarray(phi_r, dtype=float)
     s_r = np.asarray(signal_r, dtype=float)
@@ -249,6 +323,20 @@ def ripples(surface: Atoms | np.ndarray, threshold: float | None = None,
     out of a splayed, planar rim and out of a straight cylinder count
     alike); see :func:`count_waves`. ``threshold`` defaults to
     :data:`RIPPLE_THRESHOLD`·a.
+
+    Parameters
+    ----------
+    surface : ase.Atoms or numpy.ndarray
+        As above.
+    threshold : float, optional
+        The smallest amplitude that counts.
+    hysteresis : float
+        As for :func:`count_waves`.
+
+    Returns
+    -------
+    int
+        The number of ripples.
     """
     threshold = _threshold(surface, threshold)
     rim = _rim_of(surface)
@@ -264,6 +352,18 @@ def rim_measures(surface: Atoms | np.ndarray | Rim,
     of the ripple signal (:func:`rim_spectrum`, 0 if the rim is too coarse),
     ``amplitude`` its max |signal| (units of a), ``rim_radius`` the mean
     distance from the axis, ``height_ptp`` the spread of the axial coordinate.
+
+    Parameters
+    ----------
+    surface : ase.Atoms, numpy.ndarray or Rim
+        A relaxed cylinder, its mid-surface grid, or its rim.
+    threshold : float, optional
+        As for :func:`ripples`.
+
+    Returns
+    -------
+    dict
+        ``ripples``, ``dominant_mode``, ``amplitude``, ``rim_radius``, ``height_ptp``.
     """
     threshold = _threshold(surface, threshold)
     rim = _rim_of(surface)
@@ -283,6 +383,18 @@ def diagnose(atoms: Atoms, threshold: float | None = None) -> dict[str, Any]:
     row (the 2-layer mid-surface rim lies at y = a/(2√3)); the
     :func:`rim_measures` (ripples, dominant_mode, amplitude, rim_radius,
     height_ptp), :func:`rim_planarity` and :class:`~aseleaf.flower.gauss_bonnet.GaussBonnet`.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A relaxed cylinder of :func:`aseleaf.cylinder` or :func:`aseleaf.load`.
+    threshold : float, optional
+        As for :func:`ripples`.
+
+    Returns
+    -------
+    dict
+        Plain numbers, ready for JSON.
     """
     sheet, metric = cylinder_sheet(atoms)
     R_inf = cylinder_radius(sheet)

@@ -549,8 +549,10 @@ def frechet_period_only(filt) -> bool:
 def frechet_hessian(filt, gradient: np.ndarray, x: np.ndarray | None = None,
                     project: bool = False, pattern: BondPattern | None = None,
                     out: np.ndarray | None = None) -> sp.csr_matrix:
-    """The Hessian in the 3N + 9 coordinates of ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0,
-    0, 0])`` (:func:`frechet_period_only`): the positions p in the original cell and
+    """The Hessian in the 3N + 9 coordinates of a FrechetCellFilter that frees the period.
+
+    The filter is ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])``
+    (:func:`frechet_period_only`); its coordinates are the positions p in the original cell and
     U = f·log(N F), F = diag(e^u, 1, 1), u = U_xx/f − log N, f = ``exp_cell_factor``,
     N the ``cell_factor`` (ASE's default and what its get_positions assumes: len(atoms)).
 

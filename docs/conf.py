@@ -68,8 +68,10 @@ html_css_files = ["aseleaf.css"]
 # --- docstrings as the package writes them --------------------------------------------------
 # The docstrings write absolute values and norms as |x| in plain text, which reST reads as a
 # substitution reference (an error). Outside ``literals`` and :role:`...` text, a bar is
-# escaped; a reST table row, grid-table line or line block ('| text') is left alone.
+# escaped; a reST table row, grid-table line or line block ('| text') is left alone, and so
+# are directives (``.. math::``) and literal blocks.
 _CODE = re.compile(r"(``.+?``|:[\w:]+:`[^`]*`|`[^`]*`_?)")
+_DIRECTIVE = re.compile(r"^\s*\.\. [\w:-]+::")
 
 #: docstrings that need more than that, by object name: (old, new), until their modules are
 #: fixed (aseleaf/cli/__init__.py: the usage lines are a literal block without its "::")
@@ -87,12 +89,43 @@ def _escape_bars(line: str) -> str:
     return "".join(p if k % 2 else p.replace("|", r"\|") for k, p in enumerate(parts))
 
 
+def _escape_text(lines: list[str]) -> list[str]:
+    """:func:`_escape_bars` on the text, not on directives (``.. math::``), literal blocks or
+    doctests."""
+    out, block = [], None  # block: the indent of the line that opened a directive or "::"
+    doctest = False  # in a >>> block, which ends at a blank line
+    for line in lines:
+        indent = len(line) - len(line.lstrip())
+        doctest = bool(line.strip()) and (doctest or line.lstrip().startswith(">>>"))
+        if doctest:
+            out.append(line)
+            continue
+        if block is not None and (not line.strip() or indent > block):
+            out.append(line)
+            continue
+        block = None
+        if _DIRECTIVE.match(line):
+            out.append(line)
+            block = indent
+            continue
+        out.append(_escape_bars(line))
+        if line.rstrip().endswith("::"):
+            block = indent
+    return out
+
+
 def _process_docstring(app, what, name, obj, options, lines):
     text = "\n".join(lines) + "\n"
     for old, new in _PATCHES.get(name, ()):
         text = text.replace(old, new)
-    lines[:] = [_escape_bars(line) for line in text.splitlines()]
+    lines[:] = _escape_text(text.splitlines())
+
+
+def _drop_object_base(app, name, obj, options, bases):
+    """"Bases: object" says nothing; a class's other bases stay."""
+    bases[:] = [b for b in bases if b is not object]
 
 
 def setup(app):
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
+    app.connect("autodoc-process-bases", _drop_object_base)

@@ -1,6 +1,7 @@
 """LeafCalculator: Eq. `energy2` as an ASE calculator.
 
-    E = 𝒦/(2a) Σ_⟨ij⟩ [u_ij² − Δ_ij·g·Δ_ij]²
+.. math:: E = \\frac{\\mathcal{K}}{2a}\\sum_{\\langle ij\\rangle}
+          \\left[u_{ij}^2 - \\Delta_{ij}\\cdot g\\cdot\\Delta_{ij}\\right]^2
 
 summed once over nearest-neighbour pairs of the sheet, with the metric g
 carried in the rest lengths Δ·g·Δ (see :mod:`aseleaf.lattice`). Energies are
@@ -79,7 +80,9 @@ class LeafCalculator(Calculator):
     which is what ``FrechetCellFilter(atoms, mask=[1, 0, 0, 0, 0, 0])`` relaxes.
     """
 
+    #: energy (free_energy the same), forces, stress (Voigt, ASE sign) and per-atom energies
     implemented_properties = ["energy", "free_energy", "forces", "stress", "energies"]
+    #: the parameters ``todict()`` writes into a trajectory and ``aseleaf.load`` reads back
     default_parameters: dict[str, Any] = {"K": 1.0, "sheet": None, "metric": None,
                                           "contact": None}
     nolabel = True
@@ -98,6 +101,19 @@ class LeafCalculator(Calculator):
                          contact=contact, **kwargs)
 
     def set(self, **kwargs):
+        """Change parameters (ASE's ``set``): ``contact`` is resolved to its full dict first.
+
+        Parameters
+        ----------
+        **kwargs
+            ``sheet``, ``metric``, ``K`` or ``contact``; a new sheet or metric rebuilds the
+            lattice, and any change clears the results.
+
+        Returns
+        -------
+        dict
+            The parameters that changed, as ASE's ``Calculator.set``.
+        """
         if "contact" in kwargs:
             sheet = kwargs.get("sheet", self.parameters.get("sheet")) or {}
             kwargs["contact"] = _resolve_contact(kwargs["contact"], float(sheet.get("a", 1.0)))
@@ -111,6 +127,13 @@ class LeafCalculator(Calculator):
         return changed
 
     def todict(self) -> dict[str, Any]:
+        """The parameters as plain data: what a trajectory stores to rebuild the calculator.
+
+        Returns
+        -------
+        dict
+            ``sheet``, ``metric``, ``K`` and, when on, ``contact``.
+        """
         p = self.parameters
         c = p.get("contact")
         return {"sheet": dict(p["sheet"]), "metric": dict(p["metric"]), "K": p["K"],
@@ -173,6 +196,20 @@ class LeafCalculator(Calculator):
         return 1.0 if s2 is None else float(np.sqrt(s2))
 
     def calculate(self, atoms=None, properties=("energy",), system_changes=all_changes):
+        """Energy, forces, stress and per-atom energies of ``atoms`` (ASE's ``calculate``).
+
+        All properties are computed in one compiled pass; the per-atom
+        energies and the virial only when asked for.
+
+        Parameters
+        ----------
+        atoms : ase.Atoms, optional
+            The sheet (its cell gives the period).
+        properties : sequence of str
+            The properties wanted.
+        system_changes : list of str
+            What changed since the last call (ASE's).
+        """
         if atoms is not None:  # what check_state compares, not a full copy (ASE's default)
             self.atoms = _state_copy(atoms, getattr(self, "_state", None))
             self._state = self.atoms

@@ -126,6 +126,16 @@ def _drop_object_base(app, name, obj, options, bases):
     bases[:] = [b for b in bases if b is not object]
 
 
+def _drop_empty_bases(app, doctree):
+    """Autodoc writes "Bases:" even when :func:`_drop_object_base` left none: drop that line."""
+    from docutils import nodes
+
+    for para in list(doctree.findall(nodes.paragraph)):
+        if para.astext().strip() == "Bases:":
+            para.parent.remove(para)
+
+
 def setup(app):
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
     app.connect("autodoc-process-bases", _drop_object_base)
+    app.connect("doctree-read", _drop_empty_bases)

@@ -36,8 +36,19 @@ def _args(fn: ast.FunctionDef) -> list[str]:
     return [n for n in names if n not in ("self", "cls")]
 
 
+def _own_nodes(fn: ast.FunctionDef):
+    """The nodes of ``fn``'s body, not those of functions or classes defined inside it."""
+    stack = list(fn.body)
+    while stack:
+        node = stack.pop()
+        yield node
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda,
+                                 ast.ClassDef)):
+            stack.extend(ast.iter_child_nodes(node))
+
+
 def _returns(fn: ast.FunctionDef) -> bool:
-    for node in ast.walk(fn):
+    for node in _own_nodes(fn):
         if isinstance(node, (ast.Yield, ast.YieldFrom)):
             return True
         if isinstance(node, ast.Return) and node.value is not None and not (

@@ -30,7 +30,7 @@ def read_frames(path: str | Path, index: int | slice = -1):
     Returns
     -------
     frames : ase.Atoms or list of ase.Atoms
-        ``traj[index]``.
+        ``traj[index]``: an Atoms for an int ``index``, a list for a slice.
     n : int
         The number of frames in the file.
 
@@ -49,7 +49,9 @@ def read_frames(path: str | Path, index: int | slice = -1):
             n = len(traj)
             if n == 0:
                 raise InputError(f"{str(path)!r} holds no frames")
-            return traj[index], n
+            frames = traj[index]
+            # a slice is a lazy view of the file, closed on return: read its frames now
+            return (list(frames) if isinstance(index, slice) else frames), n
     except InputError:
         raise
     except (IndexError, TypeError) as exc:

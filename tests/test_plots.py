@@ -1,6 +1,7 @@
 """aseleaf.plots, and the Membrane_setup run behind its figure: images written and non-empty."""
 
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -128,10 +129,10 @@ def test_convergence_needs_energies(tmp_path):
         plots.convergence(tmp_path / "missing.traj", tmp_path / "c.png")
 
 
+
 @pytest.mark.parametrize("start, stages", [
     ("ramp", [1, 2]), pytest.param("waves", [2], marks=pytest.mark.slow)])
-def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages,
-                                                 tiny_membrane_setup):
+def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, stages):
     """A run stopped mid-stage resumes from the stage's checkpoint to the same end state.
 
     FIRE's state (velocities, time step) is in the checkpoint, so the resumed
@@ -140,14 +141,15 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
     from aseleaf import checkpoint
     from aseleaf.figures import membrane_setup as ms
 
-    setup = tiny_membrane_setup(fmax=1e-9, start=start)
+    setup = dataclasses.replace(ms.TINY, fmax=1e-9, start=start)
     whole, state = ms.run(tmp_path / "whole", setup)
     # the ramp: stage 1, then the final stage 2; waves: the final stage only
     assert state["steps"] == 40 + 20 * (len(stages) - 1) and state["done"]
     assert [h["stage"] for h in state["history"]] == stages
     assert [row[0] for row in state["log"]][-1] == state["steps"]
 
-    real_relax = aseleaf.relax
+    relax_module = sys.modules["aseleaf.relax"]  # what aseleaf.stages.run_stages calls
+    real_relax = relax_module.relax
 
     def dying_relax(atoms, **kwargs):  # killed after step 10 of the final stage
         if kwargs["checkpoint"].name == "Membrane_setup.npz":
@@ -155,10 +157,10 @@ def test_membrane_setup_resumes_where_it_stopped(tmp_path, monkeypatch, start, s
             raise KeyboardInterrupt
         return real_relax(atoms, **kwargs)
 
-    monkeypatch.setattr(aseleaf, "relax", dying_relax)
+    monkeypatch.setattr(relax_module, "relax", dying_relax)
     with pytest.raises(KeyboardInterrupt):
         ms.run(tmp_path / "cut", setup)
-    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    monkeypatch.setattr(relax_module, "relax", real_relax)
     saved = checkpoint.load(tmp_path / "cut" / "Membrane_setup.npz")
     assert saved["step"] == 10
     resumed, state2 = ms.run(tmp_path / "cut", setup)
@@ -208,14 +210,15 @@ def test_membrane_setup_schedule_ends_at_the_paper_metric():
     assert np.all(np.diff(ratios) > 0) and ratios[-1] == pytest.approx(full.ratio)
 
 
-def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tiny_membrane_setup):
+def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
     """A relax stopped by SIGINT/SIGTERM (result.interrupted) ends the run, state saved."""
     import dataclasses
 
     from aseleaf.figures import membrane_setup as ms
 
-    setup = tiny_membrane_setup(fmax=1e-9, start="ramp")
-    real_relax = aseleaf.relax
+    setup = dataclasses.replace(ms.TINY, fmax=1e-9, start="ramp")
+    relax_module = sys.modules["aseleaf.relax"]  # what aseleaf.stages.run_stages calls
+    real_relax = relax_module.relax
     calls = {"n": 0}
 
     def signalled_relax(*args, **kwargs):
@@ -223,11 +226,11 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch, tin
         r = real_relax(*args, **kwargs)
         return dataclasses.replace(r, interrupted=True) if calls["n"] == 1 else r
 
-    monkeypatch.setattr(aseleaf, "relax", signalled_relax)
+    monkeypatch.setattr(relax_module, "relax", signalled_relax)
     with pytest.raises(KeyboardInterrupt, match="saved at step 20"):
         ms.run(tmp_path, setup)
     assert calls["n"] == 1  # no second stage after the signal
-    monkeypatch.setattr(aseleaf, "relax", real_relax)
+    monkeypatch.setattr(relax_module, "relax", real_relax)
     _, state = ms.run(tmp_path, setup)
     assert state["done"] and state["steps"] == 60
 

@@ -135,7 +135,19 @@ def _drop_empty_bases(app, doctree):
             para.parent.remove(para)
 
 
+# A Markdown page's link to a file outside docs/ (../CHANGELOG.md) names no page of the site:
+# it becomes a download of that file (its #anchor dropped); images are left to Sphinx.
+_OUTSIDE = re.compile(r"(?<!!)\[([^\]]+)\]\((\.\./[^)#\s]+)(?:#[^)]*)?\)")
+
+
+def _outside_links(app, docname, source):
+    if app.env.doc2path(docname).suffix == ".md":
+        source[0] = _OUTSIDE.sub(lambda m: f"{{download}}`{m.group(1)} <{m.group(2)}>`",
+                                 source[0])
+
+
 def setup(app):
+    app.connect("source-read", _outside_links)
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
     app.connect("autodoc-process-bases", _drop_object_base)
     app.connect("doctree-read", _drop_empty_bases)

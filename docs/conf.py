@@ -146,7 +146,41 @@ def _outside_links(app, docname, source):
                                  source[0])
 
 
+def _lookup(name: str):
+    """The object ``name`` (dotted) names, through the package's lazy attributes; or None."""
+    import importlib
+
+    parts = name.split(".")
+    try:
+        obj = importlib.import_module(parts[0])
+        for part in parts[1:]:
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError):
+        return None
+    return obj
+
+
+def _reexported(app, env, node, contnode):
+    """Resolve a reference to a re-exported name (``aseleaf.metric.parse``,
+    ``aseleaf.LeafCalculator``) to where it is documented, its defining module."""
+    if node.get("refdomain") != "py" or node.get("reftype") == "mod":
+        return None
+    target, module = node["reftarget"], node.get("py:module")
+    for name in [target] + ([f"{module}.{target}"] if module else []):
+        if not name.startswith("aseleaf."):
+            continue
+        obj = _lookup(name)
+        where = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+        if None in where or not where[0].startswith("aseleaf") or ".".join(where) == name:
+            continue
+        return env.get_domain("py").resolve_xref(env, node["refdoc"], app.builder,
+                                                 node["reftype"], ".".join(where), node,
+                                                 contnode)
+    return None
+
+
 def setup(app):
+    app.connect("missing-reference", _reexported)
     app.connect("source-read", _outside_links)
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
     app.connect("autodoc-process-bases", _drop_object_base)

@@ -49,8 +49,10 @@ def default_backend() -> str:
 
 
 class Cholesky:
-    """Factors of A + βI for symmetric A of one sparsity pattern; :meth:`solve` applies the
-    inverse. ``factorizations`` and ``analyses`` count the work done.
+    """Factors of A + βI for symmetric A of one sparsity pattern.
+
+    :meth:`~Cholesky.solve` applies the inverse; ``factorizations`` and
+    ``analyses`` count the work done.
 
     Parameters
     ----------

@@ -33,7 +33,7 @@ from .contact.term import _u
 from .kernels.nearest_image import nearest_bond
 
 __all__ = ["BondPattern", "BondHessian", "bond_hessian", "hessian", "hessian_with_cell",
-           "frechet_hessian", "bond_pattern"]
+           "frechet_hessian", "frechet_period_only", "bond_pattern"]
 
 
 class BondPattern:
@@ -529,8 +529,19 @@ def _scatter(blocks: BondHessian, pattern: BondPattern, out, contact) -> sp.csr_
 
 
 def frechet_period_only(filt) -> bool:
-    """Whether ``filt`` is a FrechetCellFilter that frees the period alone (mask xx), its
-    original cell diagonal: the case :func:`frechet_hessian` covers."""
+    """Whether ``filt`` is a FrechetCellFilter that frees the period alone (mask xx).
+
+    Parameters
+    ----------
+    filt : object
+        A filter or Atoms.
+
+    Returns
+    -------
+    bool
+        True for a FrechetCellFilter with mask xx alone, its original cell
+        diagonal and no pressure: the case :func:`frechet_hessian` covers.
+    """
     from ase.filters import FrechetCellFilter
 
     if not isinstance(filt, FrechetCellFilter):

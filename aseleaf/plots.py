@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["FORMATS", "render_sheet", "sheet_surface", "shaded_triangles", "shade",
-           "material_plane", "convergence", "save", "new_figure"]
+           "material_plane", "convergence", "read_convergence", "save", "new_figure"]
 
 FORMATS = (".png", ".pdf")
 LABELS = {"height": "height z / a", "energy": r"energy per atom / $\mathcal{K}a^3$",
@@ -435,6 +435,18 @@ def read_convergence(traj_path: str | Path, interval: int | None = None
     it covers the trajectory. Otherwise every frame that carries energy and
     forces gives a row; its step is ``atoms.info["step"]`` when the frames
     carry it, else frame index × ``interval`` when given, else the frame index.
+
+    Parameters
+    ----------
+    traj_path : str or Path
+        The trajectory.
+    interval : int, optional
+        Steps between frames, if the frames do not say.
+
+    Returns
+    -------
+    dict
+        The rows' columns as arrays (step, energy, fmax) and where they came from.
     """
     from . import checkpoint
     from .io import read_frames

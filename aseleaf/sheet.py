@@ -1,4 +1,4 @@
-"""Sheets as ASE Atoms: :func:`strip`, :func:`cylinder` and :func:`load`.
+"""Sheets as ASE Atoms: :func:`strip`, :func:`cylinder` and :func:`~aseleaf.loading.load`.
 
 A sheet is an :class:`ase.Atoms` with a :class:`~aseleaf.calculator.LeafCalculator`
 attached, atoms ordered layer, row, column (:mod:`aseleaf.lattice`), the

@@ -10,7 +10,7 @@ are taken out first: the eigenpairs are those of PHP, with P the projector off
 the rigid modes (3 translations and 3 rotations of a free sheet or a
 cylinder; 3 translations and the rotation about x of an x-periodic strip,
 whose period c = λx̂ no rotation but that one leaves alone), exactly, by a
-low-rank (Woodbury) correction of the factor (:func:`_off_rigid_inverse`). Eigenvalues are
+low-rank (Woodbury) correction of the factor (``_off_rigid_inverse``). Eigenvalues are
 in 𝒦/a (energy per a²); a state is a minimum when the lowest is above
 −``tol``·2𝒦/a, a saddle otherwise.
 """
@@ -24,7 +24,7 @@ import scipy.sparse as sp
 
 from .errors import InputError
 
-__all__ = ["Stability", "stability", "rigid_modes"]
+__all__ = ["Stability", "stability", "rigid_modes", "mode_shape"]
 
 
 @dataclass

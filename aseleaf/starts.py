@@ -45,7 +45,7 @@ from .kernels.grid import unwrap
 from .lattice import Lattice, SheetSpec, material_positions, row_rest_lengths
 from .metric import Metric, from_dict, y_profile
 
-__all__ = ["Start", "STARTS", "INITIALS", "names", "positions", "problems",
+__all__ = ["Start", "STARTS", "INITIALS", "names", "positions", "problems", "applicable",
            "flat", "analytic", "taper", "waves", "elastica", "refine", "taper_profile"]
 
 
@@ -623,7 +623,30 @@ def get(name: str) -> Start:
 
 
 def applicable(spec: SheetSpec, metric: Metric | dict) -> list[str]:
-    """The starts that apply to a sheet ``spec`` under ``metric``."""
+    """The starts that apply to a sheet ``spec`` under ``metric``.
+
+    Parameters
+    ----------
+    spec : aseleaf.lattice.SheetSpec
+        The sheet.
+    metric : Metric or dict
+        Its metric (a Metric, or a metric's ``todict()``).
+
+    Returns
+    -------
+    list of str
+        Their names, in the registry's order.
+
+    Examples
+    --------
+    >>> from aseleaf.lattice import SheetSpec
+    >>> from aseleaf.metric import parse
+    >>> applicable(SheetSpec(nx=20, ny=4, period=15.0), parse("1 - y/20"))
+    ['flat', 'analytic', 'waves', 'elastica', 'refine']
+    >>> cylinder = SheetSpec(nx=20, ny=4, geometry="cylinder", origin="edge")
+    >>> applicable(cylinder, parse("1/(1 + y/20)"))
+    ['flat', 'taper']
+    """
     out = []
     for s in STARTS.values():
         if (s.geometry in (None, spec.geometry) and not (s.needs_period and spec.period is None)):

@@ -77,6 +77,7 @@ class PaperStrip:
         return continuum.two_layer_thickness()
 
 
+#: the strip of Fig. `strip_comparison`: 200 × 12 atoms, √g0 = 4/3, λ = 150
 PAPER = PaperStrip()
 
 

@@ -95,6 +95,10 @@ def point_table(points: dict[tuple, list[dict]]) -> list[dict]:
             # one wave a period or none: λ is the box's (a lower bound), not the sheet's
             "box_limited": best["edge_mode"] <= 1,
             "lambda_edge": best.get("edge_wavelength"), "m_star": ms,
+            # the wavelengths that round to m waves a period: λ/(m + ½) to λ/(m − ½)
+            "lambda_lo": period / (best["edge_mode"] + 0.5) if best["edge_mode"] else math.nan,
+            "lambda_hi": (period / (best["edge_mode"] - 0.5) if best["edge_mode"] > 1
+                          else math.inf),
             "lambda_star": period / ms if ms > 0 else math.nan,
             "lambda_paper": 4 * math.pi * ell / s, "energy": best["energy"],
             "E_bending_fraction": best["E_bending"] / best["energy"],
@@ -146,6 +150,23 @@ def _cascade(modes: list[int]) -> list[int]:
         if m >= out[-1]:
             break
         out.append(m)
+    return out
+
+
+def across_boxes(table: list[dict]) -> list[dict]:
+    """The wavelength of each (layers, ℓ, s) measured in two periods: the wavelengths both
+    lowest states allow, [max of the λ_lo, min of the λ_hi] (empty if they disagree)."""
+    out = []
+    for key in sorted({(r["layers"], r["ell"], r["s"]) for r in table}):
+        rows = [r for r in table if (r["layers"], r["ell"], r["s"]) == key]
+        if len(rows) < 2:
+            continue
+        lo, hi = max(r["lambda_lo"] for r in rows), min(r["lambda_hi"] for r in rows)
+        out.append({"layers": key[0], "t": rows[0]["t"], "ell": key[1], "s": key[2],
+                    "boxes": [r["box"] for r in rows], "m_edge": [r["m_edge"] for r in rows],
+                    "lambda_lo": lo, "lambda_hi": hi, "consistent": lo <= hi,
+                    "lambda_over_ell": 0.5 * (lo + hi) / key[1] if lo <= hi < math.inf
+                    else math.nan, "lambda_paper_over_ell": 4 * math.pi / key[2]})
     return out
 
 
@@ -256,8 +277,9 @@ def main(argv=None) -> int:
     f, f_edge = fit(table), fit(table, "lambda_edge")
     spread = bootstrap(points, args.bootstraps)
     ratios = generation_ratios(table)
+    boxes = across_boxes(table)
     summary = {"fit_lambda_star": f, "fit_lambda_edge": f_edge, "bootstrap": spread,
-               "generations": ratios, "points": len(table),
+               "generations": ratios, "across_boxes": boxes, "points": len(table),
                "rows": sum(len(v) for v in points.values()),
                "largest_sheet_atoms": max(r["natoms"] for r in table)}
     with open(out / "points.csv", "w", newline="") as fh:
@@ -280,6 +302,11 @@ def main(argv=None) -> int:
               f"rms log residual {ff['rms_log_residual']:.3f} over {ff['points']} points")
     print("bootstrap over starts (std): " + ", ".join(
         f"{k} {v['std']:.3f}" for k, v in spread.items()))
+    for b in boxes:
+        print(f"two periods, layers {b['layers']} ell {b['ell']:g} s {b['s']:g}: m {b['m_edge']} "
+              f"at {b['boxes']} ell -> lambda in [{b['lambda_lo']:.1f}, {b['lambda_hi']:.1f}]"
+              f" = {b['lambda_over_ell']:.2f} ell (4 pi ell/s = "
+              f"{b['lambda_paper_over_ell']:.2f} ell, 4 pi ell = 12.57 ell)")
     for g in ratios:
         print(f"generations layers {g['layers']} ell {g['ell']:g} s {g['s']:g}: {g['modes']} "
               f"ratios {[round(x, 3) for x in g['ratios']]} transitions/ell "

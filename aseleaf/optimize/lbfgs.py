@@ -225,19 +225,25 @@ class LeafLBFGS(OneCallOptimizer):
     def read(self):
         raise NotImplementedError("LeafLBFGS keeps no restart file; use aseleaf.relax(checkpoint=)")
 
-    def step(self, gradient=None) -> None:
-        if gradient is None:
-            gradient = self.optimizable.get_gradient()
-        g = np.ascontiguousarray(gradient, dtype=np.float64).reshape(-1)
-        f = self.value()
+    def step(self, f=None) -> None:
+        """One energy and force call's worth: judge the trial point, send out the next.
+
+        Parameters
+        ----------
+        f : array (N, 3) or (3N,), optional
+            The forces at the current point, as ASE's ``step(f)`` takes them;
+            None: the optimizable's (what ASE's step loop passes).
+        """
+        g = np.ascontiguousarray(self.gradient(f), dtype=np.float64)
+        e = float(self.optimizable.get_value())
         if not self.searching:                       # the first step: x0 is here
             self.x0[:] = self.optimizable.get_x()
-            self._accept(f, g, pair=False)
-        elif self._acceptable(f):
-            self._accept(f, g, pair=True)
+            self._accept(e, g, pair=False)
+        elif self._acceptable(e):
+            self._accept(e, g, pair=True)
         else:
-            self._shrink(f, g)
-        self.set_x(self.x)
+            self._shrink(e, g)
+        self.optimizable.set_x(self.x)
 
     def _acceptable(self, f: float) -> bool:
         """Armijo's test of the trial's energy f, allowing a few ulps of rounding of E₀."""

@@ -1,7 +1,9 @@
 """LBFGSB: SciPy's L-BFGS-B driven one force call at a time from ASE's step loop.
 
 SciPy's L-BFGS-B (Byrd, Lu, Nocedal & Zhu 1995, the C port of SciPy ≥ 1.15)
-is a reverse-communication routine: ``setulb`` returns whenever it wants the
+is a reverse-communication routine, private to SciPy (``scipy.optimize._lbfgsb``;
+:func:`_setulb` says why no public API serves and checks the signature):
+``setulb`` returns whenever it wants the
 energy and gradient at a new point x, and keeps everything else — the
 limited-memory history, the line search's bracket, its counters — in a few
 flat arrays. :class:`LBFGSB` is an :class:`ase.optimize.Optimizer` whose
@@ -37,11 +39,29 @@ __all__ = ["LBFGSB"]
 
 # setulb's task codes (scipy/optimize/__lbfgsb.c)
 _START, _NEW_X, _FG, _CONVERGENCE = 0, 1, 3, 4
+#: the signature SciPy's C port has had since 1.15.0 (pyproject pins scipy>=1.15), read
+#: from the routine's docstring; SciPy < 1.15 had the Fortran routine, with other arrays
+_SETULB = "setulb(m,x,l,u,nbd,f,g,factr,pgtol,wa,iwa,task,lsave,isave,dsave,maxls,ln_task)"
 
 
 def _setulb():
+    """SciPy's private ``scipy.optimize._lbfgsb.setulb``, checked to have :data:`_SETULB`.
+
+    Private, because SciPy's public L-BFGS-B (``minimize(method="L-BFGS-B")``,
+    ``fmin_l_bfgs_b``) owns the loop: it calls the function for each energy and
+    gradient and returns at the end, so it cannot take one step from ASE's step
+    loop and hand the run back (short of a thread per run, or restarting it each
+    step, which drops its history), nor give out its state for a checkpoint.
+    ``_minimize_lbfgsb`` drives this same routine by reverse communication.
+    """
     from scipy.optimize import _lbfgsb
 
+    doc = (getattr(_lbfgsb.setulb, "__doc__", None) or "").strip()
+    if not doc.startswith(_SETULB):
+        import scipy
+
+        raise ImportError(f"LBFGSB drives SciPy's private _lbfgsb.{_SETULB}; SciPy "
+                          f"{scipy.__version__} has {doc.splitlines()[0] if doc else 'none'}")
     return _lbfgsb.setulb
 
 
@@ -116,19 +136,26 @@ class LBFGSB(OneCallOptimizer):
         self.x[:] = self.optimizable.get_x()
         self._setulb_call()  # START -> FG at x itself, whose energy and gradient we have
 
-    def step(self, gradient=None) -> None:
-        if gradient is None:
-            gradient = self.optimizable.get_gradient()
+    def step(self, f=None) -> None:
+        """Hand ``setulb`` the energy and gradient here; move to the next point it asks for.
+
+        Parameters
+        ----------
+        f : array (N, 3) or (3N,), optional
+            The forces at the current point, as ASE's ``step(f)`` takes them;
+            None: the optimizable's (what ASE's step loop passes).
+        """
+        gradient = self.gradient(f)
         if self.task[0] == _START:
             self._start()
         for _ in range(3):
-            self.f[...] = self.value()
+            self.f[...] = self.optimizable.get_value()
             self.g[:] = gradient
             self._setulb_call()
             while self.task[0] == _NEW_X:
                 self._setulb_call()
             if self.task[0] == _FG:
-                self.set_x(self.x)
+                self.optimizable.set_x(self.x)
                 return
             # CONVERGENCE (no decrease at all), or the line search gave up: start afresh here
             self.restarts += 1

@@ -174,7 +174,7 @@ class LeafNewton(LeafLBFGS):
 
         if self._plain_atoms() is not None:
             return True
-        target = getattr(self.optimizable, "filterobj", None)
+        target = getattr(self.optimizable.inner, "filterobj", None)
         return frechet_period_only(target) and isinstance(
             getattr(target.atoms, "calc", None), _leaf_calculator())
 
@@ -187,7 +187,7 @@ class LeafNewton(LeafLBFGS):
 
         atoms = self._plain_atoms()
         if atoms is None:
-            filt = self.optimizable.filterobj
+            filt = self.optimizable.inner.filterobj
             pattern, data = self._pattern(filt.atoms, cell=True)
             return frechet_hessian(filt, g, x=x, project=project, pattern=pattern, out=data)
         h = self._hessian_blocks = bond_hessian(atoms.calc, atoms, project=project,
@@ -214,8 +214,9 @@ class LeafNewton(LeafLBFGS):
         return pattern, self._hessian_data
 
     def _stiffness(self) -> float:
-        target = getattr(self.optimizable, "filterobj", None)
-        p = (self.optimizable.atoms if target is None else target.atoms).calc.parameters
+        inner = self.optimizable.inner
+        target = getattr(inner, "filterobj", None)
+        p = (inner.atoms if target is None else target.atoms).calc.parameters
         return 2.0 * p["K"] / p["sheet"].get("a", 1.0)
 
     # -- directions ----------------------------------------------------------------

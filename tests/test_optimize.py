@@ -87,6 +87,131 @@ def test_state_round_trips_through_the_checkpoint_capture(cls):
     np.testing.assert_array_equal(a.positions, b.positions)
 
 
+#: E after ten steps from _strip() by step(gradient), the contract before issue 23 (aseleaf
+#: 3e0fd85^): step(f) with the forces must take the very same steps
+_TEN_STEPS = {"LeafLBFGS": 14.420882639882555, "LBFGSB": 15.286919249937544,
+              "LeafNewton": 14.420882639882555}
+
+
+@pytest.mark.parametrize("name", list(_TEN_STEPS))
+def test_step_takes_the_forces_as_ase_s_step_does(name):
+    """step(f) with f = F, (N, 3) or flat, moves downhill exactly as step() (what ASE's
+    loop calls: the optimizable's forces) and as step(gradient) did before."""
+    cls = OPTIMIZERS[name].load()
+    ends = []
+    for how in ("forces", "flat forces", "none"):
+        at = _strip()
+        e0 = at.get_potential_energy()
+        opt = cls(at, logfile=None)
+        energies = [e0]
+        for _ in range(10):
+            f = at.get_forces()
+            opt.step({"forces": f, "flat forces": f.reshape(-1), "none": None}[how])
+            energies.append(at.get_potential_energy())
+        assert energies[-1] < e0 and min(energies) == energies[-1]
+        assert energies[-1] == pytest.approx(_TEN_STEPS[name], rel=1e-12)
+        ends.append(at.positions.copy())
+    np.testing.assert_array_equal(ends[0], ends[1])
+    np.testing.assert_array_equal(ends[0], ends[2])
+
+
+def _count_calls(at) -> dict:
+    """Count the calculator's calculations and its get_property calls (each a state check)."""
+    counts = {"calculate": 0, "get_property": 0}
+    for name in counts:
+        inner = getattr(at.calc, name)
+
+        def counted(*args, _inner=inner, _name=name, **kwargs):
+            counts[_name] += 1
+            return _inner(*args, **kwargs)
+
+        setattr(at.calc, name, counted)
+    return counts
+
+
+@pytest.mark.parametrize("name", ["LeafLBFGS", "LBFGSB", "LeafNewton"])
+def test_one_calculator_call_per_step_in_ase_s_loop(tmp_path, name):
+    """ASE's loop asks for the gradient three times a step and the energy twice (ASE's
+    LBFGS: four state checks a step here); ours ask the calculator once, a log file
+    written or not, LeafNewton's Newton phase included."""
+    for logfile in (None, str(tmp_path / "opt.log")):
+        at = _strip()
+        counts = _count_calls(at)
+        opt = OPTIMIZERS[name].load()(at, logfile=logfile)
+        per_step = []
+        for _ in opt.irun(fmax=1e-8, steps=600):
+            per_step.append(dict(counts))
+            counts.update(calculate=0, get_property=0)
+        assert per_step[0] == {"calculate": 1, "get_property": 1}  # the start
+        assert all(c == {"calculate": 1, "get_property": 1} for c in per_step[1:])
+        assert len(per_step) == opt.nsteps + 1 > 100
+    if name == "LeafNewton":
+        assert opt.newton_steps > 0
+
+
+def test_log_and_trajectory_are_written_as_ase_writes_them(tmp_path):
+    """ASE's header and lines (E and fmax of each step, step 0 the start); one frame a step,
+    and a second optimizer appending to the trajectory does not repeat its start."""
+    log, traj = tmp_path / "opt.log", tmp_path / "opt.traj"
+    at = _strip()
+    with LeafLBFGS(at, logfile=str(log), trajectory=str(traj)) as opt:
+        opt.run(fmax=1e-12, steps=8)
+    with LBFGSB(at, logfile=str(log), trajectory=str(traj), append_trajectory=True) as opt:
+        opt.run(fmax=1e-12, steps=5)
+    frames = read(traj, ":")
+    assert len(frames) == 9 + 5
+    lines = log.read_text().splitlines()
+    header = f"{' ' * len('LeafLBFGS')}  {'Step':>4} {'Time':>8} {'Energy':>15}  {'fmax':>12}"
+    assert lines[0] == header and lines[10].startswith(" " * len("LBFGSB") + "  Step")
+    rows = [line.split() for line in lines[1:10] + lines[11:]]
+    assert [(r[0], int(r[1])) for r in rows] == (
+        [("LeafLBFGS:", k) for k in range(9)] + [("LBFGSB:", k) for k in range(6)])
+    logged = [(float(r[3]), float(r[4])) for r in rows[:9] + rows[10:]]  # LBFGSB's 0 = frame 8
+    for (e, fmax), frame in zip(logged, frames, strict=True):
+        assert e == pytest.approx(frame.get_potential_energy(), abs=1e-6)
+        assert fmax == pytest.approx(np.linalg.norm(frame.get_forces(), axis=1).max(), abs=1e-6)
+    assert logged[0][0] > logged[8][0] > logged[-1][0]
+
+
+def test_atoms_moved_between_runs_are_seen():
+    """The kept gradient belongs to one point: run and irun ask again where the atoms are."""
+    at = _strip()
+    opt = LeafLBFGS(at, logfile=None)
+    opt.run(fmax=1e-12, steps=5)
+    at.rattle(0.05, seed=2)
+    f = at.get_forces().copy()
+    assert opt.run(fmax=1e9, steps=5)  # converged at the start, at the moved point
+    np.testing.assert_array_equal(opt.optimizable.get_gradient(), -f.reshape(-1))
+    at.rattle(0.05, seed=3)
+    f = at.get_forces().copy()
+    next(opt.irun(fmax=1e9))
+    np.testing.assert_array_equal(opt.optimizable.get_gradient(), -f.reshape(-1))
+    assert opt.optimizable.get_value() == at.get_potential_energy()
+
+
+def test_no_private_name_of_ase_s_optimizer_is_used():
+    """The optimizers run in ASE's public Optimizer contract (issue 23)."""
+    from pathlib import Path
+
+    import aseleaf.optimize as package
+
+    private = ("_traj_is_empty", "_use_force_consistent_energy", "_logfile", "_get_gradient",
+               "_opentraj")
+    for path in Path(package.__file__).parent.glob("*.py"):
+        text = path.read_text()
+        assert not [p for p in private if p in text], path.name
+
+
+def test_lbfgsb_refuses_a_setulb_of_another_signature(monkeypatch):
+    from scipy.optimize import _lbfgsb
+
+    def setulb(*args):
+        """setulb(m,x,l,u,nbd,f,g,factr,pgtol,wa,iwa,task,iprint,csave,lsave,isave,dsave)"""
+
+    monkeypatch.setattr(_lbfgsb, "setulb", setulb)
+    with pytest.raises(ImportError, match="SciPy .* has setulb.m,x,l,u,nbd,f,g,factr,pgtol,"
+                                          "wa,iwa,task,iprint"):
+        LBFGSB(_strip(), logfile=None)
 
 
 def _two_loop_reference(g, pairs):

@@ -1,4 +1,4 @@
-"""OneCallOptimizer: an ASE Optimizer that asks the calculator for energy and forces once a step.
+"""OneCallOptimizer: an ASE Optimizer whose step loop asks for the energy and forces once a step.
 
 The base of aseleaf's own optimizers (:mod:`aseleaf.optimize.lbfgsb`,
 :mod:`aseleaf.optimize.lbfgs`, :mod:`aseleaf.optimize.newton`). They run in

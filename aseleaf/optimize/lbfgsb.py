@@ -1,12 +1,11 @@
 """LBFGSB: SciPy's L-BFGS-B driven one force call at a time from ASE's step loop.
 
 SciPy's L-BFGS-B (Byrd, Lu, Nocedal & Zhu 1995, the C port of SciPy ≥ 1.15)
-is a reverse-communication routine, private to SciPy (``scipy.optimize._lbfgsb``;
-:func:`_setulb` says why no public API serves and checks the signature):
-``setulb`` returns whenever it wants the
-energy and gradient at a new point x, and keeps everything else — the
-limited-memory history, the line search's bracket, its counters — in a few
-flat arrays. :class:`LBFGSB` is an :class:`ase.optimize.Optimizer` whose
+is a reverse-communication routine, private to SciPy (:func:`_setulb` says
+why no public API serves, and checks the signature): ``setulb`` returns
+whenever it wants the energy and gradient at a new point x, and keeps
+everything else — the limited-memory history, the line search's bracket, its
+counters — in a few flat arrays. :class:`LBFGSB` is an :class:`ase.optimize.Optimizer` whose
 ``step()`` hands ``setulb`` the energy and gradient ASE has just computed and
 moves the atoms to the next point it asks for, so each ASE step is one
 calculator call:

@@ -1,6 +1,7 @@
 """Self-contact (aseleaf.contact): forces, stress, invariances, the Verlet list, the API,
 configs, and the mesh's self-intersection check."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -8,11 +9,12 @@ import pytest
 from ase.io import write
 
 import aseleaf
-from aseleaf import _kernels, contact, mesh
+from aseleaf import contact, mesh
 from aseleaf import metric as M
 from aseleaf.calculator import LeafCalculator
 from aseleaf.cli import main
 from aseleaf.errors import InputError
+from aseleaf.kernels.grid import unwrap
 
 try:  # ase >= 3.24
     from ase.calculators.fd import calculate_numerical_forces, calculate_numerical_stress
@@ -61,7 +63,7 @@ def brute_force_energy(at):
     c = np.asarray(at.cell[0]) if at.pbc[0] else np.zeros(3)
     P = at.positions.copy()
     if c @ c > 0:
-        _kernels.unwrap(at.positions, c, spec.nx, spec.ny, spec.layers, P)
+        unwrap(at.positions, c, spec.nx, spec.ny, spec.layers, P)
     images = range(-4, 5) if c @ c > 0 else [0]
     E = 0.0
     for i in range(len(P)):
@@ -427,10 +429,11 @@ def test_paper_contact_and_start_options(tmp_path, capsys):
     assert "start must be one of 'waves', 'ramp'" in capsys.readouterr().err
 
 
-def test_membrane_setup_with_contact(tmp_path, tiny_membrane_setup):
+
+def test_membrane_setup_with_contact(tmp_path):
     from aseleaf.figures import membrane_setup as ms
 
-    setup = tiny_membrane_setup(contact=contact.resolve(True))
+    setup = dataclasses.replace(ms.TINY, contact=contact.resolve(True))
     summary = ms.make(tmp_path, setup=setup)
     assert summary["contact"] == contact.resolve(True)
     assert summary["energy"] == pytest.approx(summary["energy_energy2"]
@@ -438,3 +441,18 @@ def test_membrane_setup_with_contact(tmp_path, tiny_membrane_setup):
     assert {"overlaps", "self_intersections", "self_intersections_far"} <= set(summary)
     assert aseleaf.load(tmp_path / "Membrane_setup.traj").calc.parameters["contact"] == \
         contact.resolve(True)
+
+
+def test_the_contact_subpackage_keeps_the_module_names():
+    """aseleaf.contact, split into a subpackage, gives its modules' own objects under the old
+    names; the old module's private names resolve, with a DeprecationWarning, for one release."""
+    from aseleaf.contact import measures, options, search, term
+
+    assert contact.overlaps is measures.overlaps and contact.far_pairs is search.far_pairs
+    assert contact.Contact is term.Contact and contact.resolve is options.resolve
+    with pytest.warns(DeprecationWarning, match="aseleaf.contact.term._u"):
+        assert contact._u is term._u
+    with pytest.warns(DeprecationWarning, match="aseleaf.contact.search.lattice_blocks"):
+        assert contact._lattice_blocks is search.lattice_blocks
+    with pytest.raises(AttributeError):
+        _ = contact._no_such_name

@@ -751,3 +751,60 @@ def test_sweep_plot_lowest_takes_each_points_row_of_lowest_energy(tmp_path, is_p
     png = plots.sweep(rows, tmp_path / "lam.png", x="ell", y="lam", by="t", log=True,
                       lowest="energy")
     assert is_picture(png)
+
+
+def test_a_point_hash_never_reads_as_a_number():
+    """ase.db refuses a string value that float() reads; a config whose first 16 hex digits
+    are such a string (found in a real sweep: "399017443e781084") takes the next 16."""
+    import hashlib
+    import json as _json
+
+    from aseleaf.sweep import spec
+
+    def digest(d):
+        text = _json.dumps(d, sort_keys=True, separators=(",", ":"), default=str)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    found = None
+    for i in range(20_000):  # about 1 in 1,000 hex strings of 16 read as a float
+        d = {"relax": {"seed": i}}
+        if spec._reads_as_number(digest(d)[:16]):
+            found = d
+            break
+    assert found is not None
+    h = point_hash(found)
+    assert h == digest(found)[16:32] and not spec._reads_as_number(h)
+    assert point_hash({"relax": {"seed": 0}}) == digest({"relax": {"seed": 0}})[:16]
+
+
+def test_remeasure_recomputes_a_rows_measures_from_its_state(tmp_path, capsys):
+    """A row whose measures are stale (here: tampered with) gets this version's back from its
+    stored state; lambda_min, which needs the Hessian, is kept; nothing is relaxed."""
+    from aseleaf.sweep import db as sweep_db
+
+    base = {**EDGE, "relax": {**EDGE["relax"], "steps": 300}}
+    path = tmp_path / "edge.toml"
+    path.write_text("\n".join(
+        [f"[{sec}]\n" + "\n".join(f"{k} = {_toml_value(v)}" for k, v in tab.items())
+         for sec, tab in base.items()])
+        + '\n[sweep]\nstability = true\ngrid = { "relax.seed" = [0] }\n')
+    sweep = load_sweep(path)
+    from aseleaf.sweep.point import run_point
+
+    r = run_point(sweep.points[0].config, stability=True)
+    db = sweep_db.connect(str(tmp_path / "r.db"))
+    row_id = sweep_db.write_result(db, sweep, sweep.points[0], r)
+    true_mode, lam = db.get(id=row_id).edge_mode, db.get(id=row_id).lambda_min
+    db.update(row_id, edge_mode=99, lambda_min=-7.0)
+    assert main(["sweep", str(path), "--db", str(tmp_path / "r.db"), "--remeasure",
+                 "--quiet"]) == 0
+    assert "1 of 1 points measured again" in capsys.readouterr().out
+    row = db.get(id=row_id)
+    assert row.edge_mode == true_mode and row.data["measures"]["edge_mode"] == true_mode
+    assert row.lambda_min == pytest.approx(lam) and row.energy == pytest.approx(r["energy"])
+
+
+def _toml_value(v):
+    import json as _json
+
+    return _json.dumps(v)

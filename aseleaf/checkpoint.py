@@ -25,7 +25,7 @@ FORMAT = "aseleaf-checkpoint-1"
 # attributes that belong to the run's plumbing, not the optimizer's state
 _SKIP = {"optimizable", "atoms", "observers", "logfile", "trajectory", "_orig_trajectory",
          "comm", "restart", "nsteps", "max_steps", "fmax", "precon", "_precon_cache",
-         "_gradient_buf", "_solver", "_projected_solver", "_hessian_pattern", "_hessian_data",
+         "_solver", "_projected_solver", "_hessian_pattern", "_hessian_data",
          "_hessian_blocks"}
 
 

@@ -199,19 +199,32 @@ def pictures(table: list[dict], f: dict, target: str, out: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(6, 4.3))
         groups = sorted({tuple(r[k] for k in fixed) for r in table})
         for i, g in enumerate(groups):
-            sel = sorted((r for r in table if tuple(r[k] for k in fixed) == g),
-                         key=lambda r: r[key])
+            rows = [r for r in table if tuple(r[k] for k in fixed) == g]
+            sel = sorted((r for r in rows if r["box"] == BOX), key=lambda r: r[key])
+            other = [r for r in rows if r["box"] != BOX]
             if len(sel) < 2:
                 continue
+            if other:
+                ax.plot([r[key] for r in other], [r["lambda_edge"] or np.nan for r in other],
+                        "s", mfc="none", color=f"C{i}", ms=8)
             x = np.array([r[key] for r in sel])
-            ax.plot(x, [r["lambda_star"] for r in sel], "o", color=f"C{i}",
+            ok = np.array([not r["box_limited"] for r in sel])
+            lam = np.array([r["lambda_star"] for r in sel])
+            ax.plot(x[ok], lam[ok], "o", color=f"C{i}",
                     label=f"λ*  {fixed[0]}={g[0]:g}, {fixed[1]}={g[1]:g}")
+            ax.plot(x[~ok], lam[~ok], "^", color=f"C{i}", ms=8)  # one wave: a lower bound
             ax.plot(x, [r["lambda_edge"] or np.nan for r in sel], "x", color=f"C{i}", ms=7)
             ax.plot(x, [law(r["t"], r["ell"], r["s"]) for r in sel], "-", color=f"C{i}", lw=1)
             ax.plot(x, [r["lambda_paper"] for r in sel], ":", color=f"C{i}", lw=1)
-        ax.set(xscale="log", yscale="log", xlabel=label, ylabel="wavelength at the edge / a",
-               title=f"λ* (o), lowest state's λ (x), fit (—), 4πℓ/s (⋯)\n"
-                     f"fit: α = {f['alpha']:.2f}, β = {f['beta']:.2f}, γ = {f['gamma']:.2f}")
+        from matplotlib.ticker import ScalarFormatter
+
+        ax.set(xscale="log", yscale="log", xlabel=label, ylabel="wavelength at the edge / a")
+        ax.set_title("λ* (o), the lowest state's λ (x), period 64ℓ (□), one wave a period (▲, a "
+                     f"lower bound)\nfit (—): α = {f['alpha']:.2f}, β = {f['beta']:.2f}, "
+                     f"γ = {f['gamma']:.2f};  Eq. wavelength 4πℓ/s (⋯)", fontsize=9)
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_formatter(ScalarFormatter())
+            axis.set_minor_formatter(ScalarFormatter())
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
         ax.grid(alpha=0.3, which="both")

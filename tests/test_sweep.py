@@ -808,3 +808,15 @@ def _toml_value(v):
     import json as _json
 
     return _json.dumps(v)
+
+
+def test_a_sweep_without_dask_names_the_extra_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "distributed" else real(name, *a))
+    path = write(tmp_path, SWEEP)
+    assert main(["sweep", str(path), "--db", str(tmp_path / "r.db")]) == 2
+    assert "pip install 'aseleaf[sweep]'" in capsys.readouterr().err
+    assert not (tmp_path / "r.db").exists() and not (tmp_path / "r.points").exists()

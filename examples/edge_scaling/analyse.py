@@ -162,8 +162,14 @@ def across_boxes(table: list[dict]) -> list[dict]:
         if len(rows) < 2:
             continue
         lo, hi = max(r["lambda_lo"] for r in rows), min(r["lambda_hi"] for r in rows)
+        # a state of period λ_P repeated twice is a state of period 2λ_P: per length of edge,
+        # the lower of the two boxes' lowest states is the better wavelength found
+        best = min(rows, key=lambda r: r["energy"] / r["period"])
         out.append({"layers": key[0], "t": rows[0]["t"], "ell": key[1], "s": key[2],
                     "boxes": [r["box"] for r in rows], "m_edge": [r["m_edge"] for r in rows],
+                    "energy_per_length": [r["energy"] / r["period"] for r in rows],
+                    "best_box": best["box"], "best_lambda_over_ell": (
+                        best["lambda_edge"] / key[1] if best["lambda_edge"] else math.nan),
                     "lambda_lo": lo, "lambda_hi": hi, "consistent": lo <= hi,
                     "lambda_over_ell": 0.5 * (lo + hi) / key[1] if lo <= hi < math.inf
                     else math.nan, "lambda_paper_over_ell": 4 * math.pi / key[2]})
@@ -319,7 +325,9 @@ def main(argv=None) -> int:
         print(f"two periods, layers {b['layers']} ell {b['ell']:g} s {b['s']:g}: m {b['m_edge']} "
               f"at {b['boxes']} ell -> lambda in [{b['lambda_lo']:.1f}, {b['lambda_hi']:.1f}]"
               f" = {b['lambda_over_ell']:.2f} ell (4 pi ell/s = "
-              f"{b['lambda_paper_over_ell']:.2f} ell, 4 pi ell = 12.57 ell)")
+              f"{b['lambda_paper_over_ell']:.2f} ell, 4 pi ell = 12.57 ell); E per length "
+              f"{[round(e, 4) for e in b['energy_per_length']]}: lowest at {b['best_box']} ell, "
+              f"lambda = {b['best_lambda_over_ell']:.2f} ell")
     for g in ratios:
         print(f"generations layers {g['layers']} ell {g['ell']:g} s {g['s']:g}: {g['modes']} "
               f"ratios {[round(x, 3) for x in g['ratios']]} transitions/ell "

@@ -20,10 +20,36 @@ COLOR_BY = ("energy", "height", "overlaps")
 
 
 def atom_values(atoms: Atoms, color_by: str | np.ndarray = "energy") -> np.ndarray:
-    """Per-atom scalars (N,): ``"energy"`` (atoms.get_potential_energies(), 𝒦a³ per atom),
-    ``"height"`` (z, or the radius for a cylinder), ``"overlaps"`` (1 for the atoms
-    :func:`aseleaf.contact.overlaps` counts, else 0), the name of a per-atom array of
-    ``atoms``, or an array of length N."""
+    """The per-atom scalars (N,) a mesh is coloured by.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet of N atoms (its calculator is used for ``"energy"``).
+    color_by : str or numpy.ndarray, default "energy"
+        ``"energy"`` (``atoms.get_potential_energies()``, 𝒦a³ per atom, Eq.
+        `energy2`), ``"height"`` (z in units of a, or the radius
+        ``hypot(x, y)`` for a cylinder), ``"overlaps"`` (1.0 for the atoms
+        :func:`aseleaf.contact.overlapping` marks, else 0.0), the name of a
+        per-atom array of ``atoms`` of shape (N,), or an array of N values.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float array of shape (N,), a copy for ``"height"``.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``color_by`` is an unknown name or an array not of shape (N,).
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> atom_values(atoms, "height").shape
+    (96,)
+    """
     n = len(atoms)
     if isinstance(color_by, str):
         if color_by == "energy":
@@ -50,8 +76,34 @@ def atom_values(atoms: Atoms, color_by: str | np.ndarray = "energy") -> np.ndarr
 
 def colors(value_v: np.ndarray, vmin: float | None = None, vmax: float | None = None,
            cmap: str = "viridis") -> np.ndarray:
-    """RGBA uint8 (V, 4) of ``value_v`` through matplotlib colormap ``cmap`` on [vmin, vmax]
-    (default: the data's range)."""
+    """RGBA colours of per-vertex values through a matplotlib colormap.
+
+    Parameters
+    ----------
+    value_v : array_like
+        Values (V,), one per vertex.
+    vmin, vmax : float, optional
+        The range mapped onto the colormap (values outside are clipped); each
+        defaults to the data's finite min or max (:func:`color_range`).
+    cmap : str, default "viridis"
+        A matplotlib colormap name.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8 array of shape (V, 4), RGBA in 0..255.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``cmap`` is not a matplotlib colormap or the range is not valid.
+
+    Examples
+    --------
+    >>> colors([0.0, 1.0])
+    array([[ 68,   1,  84, 255],
+           [253, 231,  37, 255]], dtype=uint8)
+    """
     import matplotlib
 
     try:
@@ -66,7 +118,34 @@ def colors(value_v: np.ndarray, vmin: float | None = None, vmax: float | None = 
 
 def color_range(value_v: np.ndarray, vmin: float | None = None,
                 vmax: float | None = None) -> tuple[float, float]:
-    """(vmin, vmax), each defaulting to the data's min or max; a width of zero is widened."""
+    """The colour range (vmin, vmax) of a set of values.
+
+    Parameters
+    ----------
+    value_v : array_like
+        Values (V,); non-finite ones are ignored.
+    vmin, vmax : float, optional
+        Fixed ends; each defaults to the finite data's min or max (0 and 1 when
+        no value is finite).
+
+    Returns
+    -------
+    tuple of float
+        (lo, hi). A range of zero width is widened by half its magnitude (at
+        least 1e-12) on each side.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If an end is not a finite number or vmax < vmin.
+
+    Examples
+    --------
+    >>> color_range([1.0, 1.0])
+    (0.5, 1.5)
+    >>> color_range([0.0, 2.0, float("nan")], vmax=4.0)
+    (0.0, 4.0)
+    """
     value_v = np.asarray(value_v, dtype=float)
     finite = value_v[np.isfinite(value_v)]
     try:

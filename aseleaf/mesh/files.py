@@ -56,6 +56,42 @@ def surface(atoms: Atoms, closed: bool = False, color_by: str | np.ndarray | Non
     (:func:`atom_values`: "energy", "height", an atoms array name or a per-atom
     array; None for none) through ``cmap`` on [vmin, vmax]; the values are kept in
     ``mesh.vertex_attributes["value"]`` and the range in ``mesh.metadata``.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet.
+    closed : bool, default False
+        The watertight solid of layer 0 and the top layer instead of the
+        mid-surface.
+    color_by : str, numpy.ndarray or None, default "energy"
+        What the vertices are coloured by (:func:`aseleaf.mesh.atom_values`);
+        None for no colours.
+    vmin, vmax : float, optional
+        The colour range (:func:`aseleaf.mesh.color_range`), default the data's.
+    cmap : str, default "viridis"
+        A matplotlib colormap name.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Vertices in units of a; ``metadata`` holds the sheet parameters (and,
+        when coloured, color_by, vmin, vmax, cmap).
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``atoms`` is not an aseleaf sheet, or ``color_by``, the range or
+        ``cmap`` is not valid.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> mesh = surface(aseleaf.strip(12, 4, "1"), color_by="height")
+    >>> mesh.vertices.shape, mesh.faces.shape
+    ((48, 3), (66, 3))
+    >>> surface(aseleaf.strip(12, 4, "1"), closed=True, color_by=None).is_watertight
+    True
     """
     import trimesh
 
@@ -91,7 +127,36 @@ def export(source: str | Path | Atoms, out_path: str | Path, closed: bool = Fals
     sheet's z (its height) along +y, (x, y, z) → (x, z, −y), as Blender's glTF
     exporter does (:data:`Z_UP_TO_Y_UP`); the other formats keep the
     coordinates of the Atoms. The file is written to a temporary file beside
-    it and renamed into place. Returns the path written.
+    it and renamed into place.
+
+    Parameters
+    ----------
+    source : str, pathlib.Path or ase.Atoms
+        A trajectory (or any file :func:`aseleaf.load` reads) or an aseleaf sheet.
+    out_path : str or pathlib.Path
+        The file to write; its suffix (.glb, .ply, .stl, .obj) sets the format.
+    closed, color_by, vmin, vmax, cmap
+        As for :func:`surface`.
+    index : int, default -1
+        The frame of ``source`` when it is a file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_path``, the path written.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If the suffix is not one of :data:`FORMATS`, or as :func:`surface`.
+
+    Examples
+    --------
+    >>> import aseleaf, tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = export(aseleaf.strip(12, 4, "1"), pathlib.Path(tmp) / "sheet.ply")
+    ...     print(out.name, out.stat().st_size > 0)
+    sheet.ply True
     """
     from ..io import AtomicPath, load
 

@@ -48,7 +48,32 @@ __all__ = ["sheet_params", "grid_shape", "faces", "boundary_edges", "vertices", 
 
 
 def sheet_params(atoms: Atoms) -> dict[str, Any]:
-    """The sheet parameters (nx, ny, layers, a, geometry, ...) of an aseleaf sheet's calculator."""
+    """The sheet parameters of an aseleaf sheet, from its calculator.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        Atoms from :func:`aseleaf.strip`, :func:`aseleaf.cylinder` or
+        :func:`aseleaf.load`, with a LeafCalculator attached.
+
+    Returns
+    -------
+    dict
+        A copy of ``atoms.calc.parameters["sheet"]``: nx, ny, layers, geometry,
+        period, origin, a (the lattice spacing).
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``atoms`` has no calculator carrying sheet parameters.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> p = sheet_params(aseleaf.strip(12, 4, "1"))
+    >>> p["nx"], p["ny"], p["layers"], p["geometry"]
+    (12, 4, 2, 'strip')
+    """
     calc = getattr(atoms, "calc", None)
     sheet = getattr(calc, "parameters", {}).get("sheet") if calc is not None else None
     if not sheet:
@@ -58,10 +83,32 @@ def sheet_params(atoms: Atoms) -> dict[str, Any]:
 
 
 def grid_shape(atoms: Atoms) -> tuple[int, int, int, bool, bool]:
-    """(nx, ny, layers, unrolled, closed_seam) of an aseleaf sheet.
+    """The grid of an aseleaf sheet: its counts and how its x direction is meshed.
 
-    ``unrolled``: an x-periodic strip, meshed with the extra column nx;
-    ``closed_seam``: a cylinder, column nx − 1 joined to column 0.
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet (see :func:`sheet_params`).
+
+    Returns
+    -------
+    tuple
+        (nx, ny, layers, unrolled, closed_seam): ints nx, ny, layers; bool
+        ``unrolled``, an x-periodic strip, meshed with the extra column nx;
+        bool ``closed_seam``, a cylinder, column nx − 1 joined to column 0.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``atoms`` is not an aseleaf sheet or has not nx·ny·layers atoms.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> grid_shape(aseleaf.strip(12, 4, "1"))
+    (12, 4, 2, False, False)
+    >>> grid_shape(aseleaf.strip(12, 4, "1", period=12.0))
+    (12, 4, 2, True, False)
     """
     sheet = sheet_params(atoms)
     nx, ny, layers = int(sheet["nx"]), int(sheet["ny"]), int(sheet.get("layers", 2))
@@ -74,10 +121,34 @@ def grid_shape(atoms: Atoms) -> tuple[int, int, int, bool, bool]:
 
 
 def faces(nx: int, ny: int, unrolled: bool = False, closed_seam: bool = False) -> np.ndarray:
-    """Faces (F, 3) of the lattice triangles on the vertex grid, vertex = j·ncol + i.
+    """Faces of the lattice triangles on the vertex grid, vertex = j·ncol + i.
 
-    ncol = nx + 1 when ``unrolled`` (column nx is column 0 one period on), else
-    nx. Every face is counter-clockwise in material (x, y).
+    Parameters
+    ----------
+    nx, ny : int
+        Columns and rows of the sheet.
+    unrolled : bool, default False
+        An x-periodic strip: ncol = nx + 1 (column nx is column 0 one period
+        on), and the seam triangles are included; else ncol = nx.
+    closed_seam : bool, default False
+        A cylinder: column nx − 1 is joined to column 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 array (F, 3) of vertex indices, F = 2(ny − 1)(nx − 1 + p + c)
+        (see the module docstring); every face is counter-clockwise in
+        material (x, y).
+
+    Examples
+    --------
+    >>> faces(3, 2)
+    array([[0, 1, 3],
+           [1, 4, 3],
+           [1, 2, 4],
+           [2, 5, 4]])
+    >>> faces(12, 4, unrolled=True).shape
+    (72, 3)
     """
     ncol = nx + 1 if unrolled else nx
     ni = nx if (unrolled or closed_seam) else nx - 1
@@ -97,7 +168,23 @@ def faces(nx: int, ny: int, unrolled: bool = False, closed_seam: bool = False) -
 
 
 def boundary_edges(faces_f3: np.ndarray) -> np.ndarray:
-    """Directed edges (E, 2) used by exactly one face, in that face's orientation."""
+    """The boundary of a triangle mesh: the edges used by exactly one face.
+
+    Parameters
+    ----------
+    faces_f3 : numpy.ndarray
+        Integer faces (F, 3), as from :func:`faces`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Directed edges (E, 2), each in the orientation of the face using it.
+
+    Examples
+    --------
+    >>> len(boundary_edges(faces(3, 2)))
+    6
+    """
     e_e2 = faces_f3[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     key_e2 = np.sort(e_e2, axis=1)
     _, inverse, counts = np.unique(key_e2, axis=0, return_inverse=True, return_counts=True)
@@ -111,10 +198,39 @@ def _grid(atoms: Atoms, per_atom_i: np.ndarray) -> np.ndarray:
 
 
 def vertices(atoms: Atoms, layer: int | None = None, material: bool = False) -> np.ndarray:
-    """Vertex positions (V, 3): the layers' mean (mid-surface) or one ``layer``'s atoms.
+    """Vertex positions: the layers' mean (the mid-surface) or one layer's atoms.
 
-    ``material=True`` gives the material (flat, unstretched) coordinates of the
-    same vertices instead, from ``atoms.get_array("material")``.
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet (see :func:`grid_shape`).
+    layer : int, optional
+        The layer (0..layers − 1, negative counts from the top) whose atoms are
+        the vertices; default None, the mean over the layers.
+    material : bool, default False
+        Give the material (flat, unstretched) coordinates of the same vertices
+        instead, from ``atoms.get_array("material")``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float array (V, 3) in units of a, row-major (vertex j·ncol + i);
+        V = ny·(nx + 1) for an x-periodic strip (column nx is column 0
+        shifted by one period), else ny·nx.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``layer`` is not an integer in range, or ``atoms`` not a sheet.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> vertices(atoms).shape, vertices(atoms, layer=0).shape
+    ((48, 3), (48, 3))
+    >>> vertices(aseleaf.strip(12, 4, "1", period=12.0)).shape
+    (52, 3)
     """
     nx, ny, layers, unrolled, _ = grid_shape(atoms)
     if material:
@@ -135,12 +251,35 @@ def vertices(atoms: Atoms, layer: int | None = None, material: bool = False) -> 
 
 
 def height_modes(atoms: Atoms) -> tuple[np.ndarray, np.ndarray]:
-    """(y_j, amplitude_jm): Fourier amplitudes of the mid-surface rows' heights z.
+    """Fourier amplitudes of the heights z of the mid-surface's rows.
 
     Row j of the mid-surface (material y_j) has heights z_ji along its nx
-    columns; amplitude_jm is |rfft(z − mean)|·2/nx, so mode m is m waves per
-    period and a pure A cos(2πmx/λ) gives A. The generations of Fig.
+    columns; amplitude_jm is ``|rfft(z − mean)|·2/nx``, so mode m is m waves
+    per period and a pure A cos(2πmx/λ) gives A. The generations of Fig.
     `Membrane_setup` are these amplitudes against y.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An x-periodic aseleaf strip (``period`` set; the rows are read from
+        the unrolled grid of :func:`vertices`).
+
+    Returns
+    -------
+    y_j : numpy.ndarray
+        Material y (ny,) of the rows, in units of a.
+    amplitude_jm : numpy.ndarray
+        Amplitudes (ny, nx // 2 + 1), in units of a; column m is m waves per
+        period.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> y_j, amplitude_jm = height_modes(aseleaf.strip(12, 4, "1", period=12.0))
+    >>> y_j.shape, amplitude_jm.shape
+    ((4,), (4, 7))
+    >>> float(abs(amplitude_jm).max())
+    0.0
     """
     nx, ny, _, _, _ = grid_shape(atoms)
     y_j = vertices(atoms, material=True)[:, 1].reshape(ny, nx + 1)[:, 0]
@@ -151,7 +290,30 @@ def height_modes(atoms: Atoms) -> tuple[np.ndarray, np.ndarray]:
 
 
 def vertex_values(atoms: Atoms, value_i: np.ndarray, layer: int | None = None) -> np.ndarray:
-    """Per-atom scalars (N,) as per-vertex scalars (V,), matching :func:`vertices`."""
+    """Per-atom scalars as per-vertex scalars, matching :func:`vertices`.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet of N atoms.
+    value_i : array_like
+        One value per atom, shape (N,).
+    layer : int, optional
+        Take that layer's values; default None, the mean over the layers.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float array (V,), in the vertex order of :func:`vertices` (column nx
+        repeats column 0 for an x-periodic strip).
+
+    Examples
+    --------
+    >>> import aseleaf, numpy as np
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> vertex_values(atoms, np.arange(96.0))[:3]
+    array([24., 25., 26.])
+    """
     _, _, _, unrolled, _ = grid_shape(atoms)
     v_kji = _grid(atoms, np.asarray(value_i, dtype=float))
     v_ji = v_kji.mean(axis=0) if layer is None else v_kji[layer]

@@ -22,9 +22,33 @@ __all__ = ["contact_report", "self_intersections", "rest_distances"]
 
 
 def contact_report(atoms: Atoms) -> dict[str, Any]:
-    """How far a sheet passes through itself: its energy split into Eq. `energy2` and the
-    self-contact term, :func:`aseleaf.contact.overlaps`, and :func:`self_intersections`,
-    all and those of triangles more than 4 a apart at rest (``self_intersections_far``)."""
+    """How far a sheet passes through itself.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet with its LeafCalculator (with or without a contact
+        term).
+
+    Returns
+    -------
+    dict
+        ``contact`` (the calculator's contact options, or None);
+        ``energy_energy2`` and ``energy_contact``, the energy (𝒦a³) split into
+        Eq. `energy2` and the self-contact term (0.0 without one, else the
+        energy less that of a copy without contact); ``overlaps``
+        (:func:`aseleaf.contact.overlaps`); ``self_intersections``, the number
+        of intersecting triangle pairs (:func:`self_intersections`), and
+        ``self_intersections_far``, those of triangles more than 4 a apart at
+        rest (:func:`rest_distances`).
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> r = contact_report(aseleaf.strip(12, 4, "1"))
+    >>> r["overlaps"], r["self_intersections"], r["self_intersections_far"]
+    (0, 0, 0)
+    """
     from ..calculator import LeafCalculator
     from ..contact import overlaps
 
@@ -45,8 +69,7 @@ def contact_report(atoms: Atoms) -> dict[str, Any]:
 
 def self_intersections(atoms: Atoms, return_pairs: bool = False,
                        material_distance: float | None = None) -> int | np.ndarray:
-    """Pairs of non-adjacent triangles of the mid-surface that intersect: their number,
-    or the pairs (P, 3) = (face, face, image of the second across cell[0]).
+    """Pairs of non-adjacent triangles of the mid-surface that intersect.
 
     Non-adjacent: sharing no vertex (an x-periodic strip's column nx is column 0
     one period on, so triangles across the seam are adjacent too). A flat
@@ -58,6 +81,31 @@ def self_intersections(atoms: Atoms, return_pairs: bool = False,
     bounding-volume tree of the spheres about them, periodic images
     included), then their bounding boxes; the narrow phase an exact
     triangle–triangle test (:func:`aseleaf.mesh.triangles.tri_tri`).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet.
+    return_pairs : bool, default False
+        Return the pairs instead of their number.
+    material_distance : float, optional
+        Count only pairs whose centroids are farther apart than this at rest
+        (units of a); default None, every pair.
+
+    Returns
+    -------
+    int or numpy.ndarray
+        The number of pairs, or (``return_pairs``) an int64 array (P, 3) of
+        (face, face, s): two indices into :func:`aseleaf.mesh.faces` and the
+        image s (0 or 1) of the second across ``cell[0]``.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> self_intersections(aseleaf.strip(12, 4, "1"))
+    0
+    >>> self_intersections(aseleaf.strip(12, 4, "1"), return_pairs=True).shape
+    (0, 3)
     """
     from scipy.spatial import cKDTree
 
@@ -81,9 +129,36 @@ def self_intersections(atoms: Atoms, return_pairs: bool = False,
 
 
 def rest_distances(atoms: Atoms, faces_f3: np.ndarray, pairs_p3: np.ndarray) -> np.ndarray:
-    """Rest distances D = √(Δ·ḡ·Δ) between the material centroids of face pairs (f1, f2, s):
-    Δ to the second's image s periods on (the nearest image on a cylinder), ḡ the mean of
-    the metric at the two centroids (as :mod:`aseleaf.contact` measures atoms)."""
+    """Rest distances between the material centroids of pairs of faces.
+
+    D = √(Δ·ḡ·Δ) for a pair (f1, f2, s): Δ from the material centroid of f1 to
+    that of f2's image s periods on (the nearest image on a cylinder), ḡ the
+    mean of the imposed metric at the two centroids (as :mod:`aseleaf.contact`
+    measures atoms).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet (its calculator carries the metric).
+    faces_f3 : numpy.ndarray
+        Faces (F, 3) of :func:`aseleaf.mesh.faces` for this sheet.
+    pairs_p3 : numpy.ndarray
+        Integer pairs (P, 3) of (face, face, image), as from
+        :func:`self_intersections`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float array (P,) of distances, in units of a.
+
+    Examples
+    --------
+    >>> import aseleaf, numpy as np
+    >>> from aseleaf.mesh import faces
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> rest_distances(atoms, faces(12, 4), np.array([[0, 2, 0]]))
+    array([1.])
+    """
     from ..metric import from_dict
 
     sheet = sheet_params(atoms)

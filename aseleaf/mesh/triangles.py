@@ -15,8 +15,33 @@ __all__ = ["intersecting", "tri_tri"]
 
 @njit(cache=True)
 def intersecting(tri_f33, base_f3, off_f3, ab, nf, shift_3):  # pragma: no cover - numba
-    """The pairs (f1, f2, s) of ``ab`` (indices into faces and faces + nf, moved by
-    shift_3) that share no vertex, have overlapping boxes and intersect."""
+    """The candidate pairs of triangles that share no vertex and intersect.
+
+    Parameters
+    ----------
+    tri_f33 : numpy.ndarray
+        Triangle corners (F, 3, 3), float64.
+    base_f3 : numpy.ndarray
+        int64 (F, 3): each corner's vertex with an x-periodic seam identified
+        (column nx read as column 0).
+    off_f3 : numpy.ndarray
+        int64 (F, 3): each corner's period offset (1 for column nx, else 0).
+    ab : numpy.ndarray
+        int64 candidate pairs (P, 2), a < b, indices into the faces (0..nf − 1)
+        and their copies moved by ``shift_3`` (nf..2nf − 1); pairs with both
+        moved are skipped.
+    nf : int
+        The number of faces F.
+    shift_3 : numpy.ndarray
+        float64 (3,): the period ``cell[0]`` (zeros when not periodic).
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 (M, 3): (f1, f2, s) for each pair kept, s = 1 when the second
+        triangle is the moved copy; kept when they share no vertex, their boxes
+        overlap and :func:`tri_tri` finds they intersect.
+    """
     out = np.empty((len(ab), 3), dtype=np.int64)
     q = np.empty((3, 3))
     m = 0
@@ -76,11 +101,30 @@ def _side(n, o, t, eps):  # pragma: no cover - numba
 
 @njit(cache=True)
 def tri_tri(p, q):  # pragma: no cover - numba
-    """Whether triangles p and q (3 × 3 corners) intersect, touching included.
+    """Whether two triangles intersect, touching included.
 
     Not coplanar: some edge of one crosses the other (:func:`_segment_hits`),
     since the ends of their common segment lie on edges. Coplanar (within
     1e-12 of the size): a 2-D test in the plane, edges crossing or a corner inside.
+
+    Parameters
+    ----------
+    p, q : numpy.ndarray
+        float64 (3, 3): the corners of each triangle, one per row.
+
+    Returns
+    -------
+    bool
+        True when they meet.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> bool(tri_tri(p, np.array([[0.2, 0.2, -1], [0.2, 0.2, 1], [2, 2, 0]])))
+    True
+    >>> bool(tri_tri(p, p + [0, 0, 1]))
+    False
     """
     n = _cross(_sub(p[1], p[0]), _sub(p[2], p[0]))
     m = _cross(_sub(q[1], q[0]), _sub(q[2], q[0]))

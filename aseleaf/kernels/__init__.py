@@ -1,4 +1,4 @@
-"""Numba kernels for Eq. `energy2`, E = 𝒦/(2a) Σ_b (|u_b|² − r_b²)², on the lattice's own grid.
+"""Numba kernels for Eq. `energy2`, E = 𝒦/(2a) Σ_b (``|u_b|²`` − r_b²)², on the lattice grid.
 
 * :mod:`aseleaf.kernels.grid` — the grid's index arithmetic: atoms ordered
   (layer, row, column), every bond a fixed offset (:func:`forward`,

@@ -46,7 +46,28 @@ __all__ = ["forward", "bond_count", "rest_index", "fill_bonds", "forward_grid",
 
 @njit(cache=True)
 def forward(k, r, d, ny, layers):  # pragma: no cover - numba
-    """(k2, r2, o) of forward bond d from row (k, r): partner (k2, r2, c + o); k2 = −1: none."""
+    """The partner of forward bond d from row (k, r), as in the module's table.
+
+    Parameters
+    ----------
+    k, r : int
+        Layer and row of the atom.
+    d : int
+        Forward bond 0…5.
+    ny, layers : int
+        Rows and layers of the sheet.
+
+    Returns
+    -------
+    tuple of int
+        (k2, r2, o): the partner of atom (k, r, c) is (k2, r2, c + o);
+        k2 = −1 when there is no such bond (off the last row or layer).
+
+    Examples
+    --------
+    >>> forward(0, 0, 0, 4, 2), forward(0, 1, 2, 4, 2), forward(1, 0, 3, 4, 2)
+    ((0, 0, 1), (0, 2, 1), (-1, 0, 0))
+    """
     p = r & 1
     s = -1 if (k & 1) == 0 else 1
     if d == 0:
@@ -66,7 +87,25 @@ def forward(k, r, d, ny, layers):  # pragma: no cover - numba
 
 @njit(cache=True)
 def bond_count(nx, ny, layers, periodic):  # pragma: no cover - numba
-    """The number of bonds of the grid (each counted once)."""
+    """The number of bonds of the grid, each counted once.
+
+    Parameters
+    ----------
+    nx, ny, layers : int
+        Columns, rows and layers.
+    periodic : bool
+        Whether the sheet is periodic in x (every column has all its bonds).
+
+    Returns
+    -------
+    int
+        The number of bonds B, the length of the arrays :func:`fill_bonds` fills.
+
+    Examples
+    --------
+    >>> bond_count(12, 4, 2, False), bond_count(12, 4, 2, True)
+    (343, 360)
+    """
     n = 0
     for k in range(layers):
         for r in range(ny):
@@ -79,7 +118,33 @@ def bond_count(nx, ny, layers, periodic):  # pragma: no cover - numba
 
 @njit(cache=True)
 def rest_index(tab, kt, rt, dt, ny, layers, width):  # pragma: no cover - numba
-    """Where forward bond dt of row (kt, rt) starts in the flat rest table (see module doc)."""
+    """Where forward bond dt of row (kt, rt) starts in the flat rest table.
+
+    Parameters
+    ----------
+    tab : int
+        0 for the in-layer bonds (d = dt), 1 for those to the layer above
+        (d = 3 + dt).
+    kt, rt : int
+        Layer and row.
+    dt : int
+        Direction 0…2 within the table.
+    ny, layers : int
+        Rows and layers.
+    width : int
+        Entries per (layer, row, direction): 1 for a metric of y alone, nx + 2
+        for one of x (see the module docstring).
+
+    Returns
+    -------
+    int
+        The index of the entry's first value in ``rest``.
+
+    Examples
+    --------
+    >>> rest_index(0, 0, 1, 2, 4, 2, 1), rest_index(1, 0, 0, 0, 4, 2, 1)
+    (5, 24)
+    """
     base = 0 if tab == 0 else layers * ny * 3 * width
     return base + ((kt * ny + rt) * 3 + dt) * width
 
@@ -92,6 +157,41 @@ def fill_bonds(nx, ny, layers, periodic, rest, width, i_b, j_b, shift_b,
     The columns whose partner is in range are a plain (vectorised) run; the
     one that wraps (periodic) or falls off (free) is handled apart. Only the
     x-bond across the seam runs backwards in index and is turned round.
+
+    Parameters
+    ----------
+    nx, ny, layers : int
+        Columns, rows and layers.
+    periodic : bool
+        Whether the sheet is periodic in x.
+    rest : numpy.ndarray
+        The flat table of squared rest lengths r_b² (a², Eq. `energy2`), laid
+        out as in the module docstring.
+    width : int
+        Entries of ``rest`` per (layer, row, direction): 1 or nx + 2.
+    i_b, j_b : numpy.ndarray
+        int arrays (B,) to fill with the bonds' atoms, i < j; or empty
+        (size 0) to skip.
+    shift_b : numpy.ndarray
+        int array (B,) to fill with each bond's period shift (−1, 0, +1: j is
+        taken ``shift·cell[0]`` on), or empty.
+    rest2_b : numpy.ndarray
+        float array (B,) to fill with r_b², or empty.
+
+    Returns
+    -------
+    int
+        The number of bonds B written (:func:`bond_count`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> i_b, j_b = np.empty(343, np.int64), np.empty(343, np.int64)
+    >>> empty = np.empty(0)
+    >>> fill_bonds(12, 4, 2, False, np.ones(36), 1, i_b, j_b, np.empty(0, np.int64), empty)
+    343
+    >>> bool((i_b < j_b).all())
+    True
     """
     b = 0
     for k in range(layers):
@@ -145,7 +245,16 @@ def _put(i_b, j_b, shift_b, rest2_b, b, i, j, s, r2b):  # pragma: no cover - num
 
 @njit(cache=True)
 def forward_grid(ny, layers, out):  # pragma: no cover - numba
-    """out[k, r, d] = (k2, r2, o) of :func:`forward`, for every row and direction."""
+    """The table of :func:`forward` for every layer, row and direction.
+
+    Parameters
+    ----------
+    ny, layers : int
+        Rows and layers.
+    out : numpy.ndarray
+        int array (layers, ny, 6, 3), filled in place: ``out[k, r, d]`` =
+        (k2, r2, o) of :func:`forward`.
+    """
     for k in range(layers):
         for r in range(ny):
             for d in range(6):
@@ -154,7 +263,22 @@ def forward_grid(ny, layers, out):  # pragma: no cover - numba
 
 @njit(cache=True)
 def fill_positions(nx, ny, layers, y_kr, z_k, a, X):  # pragma: no cover - numba
-    """Material positions X_i = a·(c + (r mod 2)/2, y_kr[k, r], z_k[k]), ordered k, r, c."""
+    """Material positions X_i = a·(c + (r mod 2)/2, y_kr[k, r], z_k[k]), ordered k, r, c.
+
+    Parameters
+    ----------
+    nx, ny, layers : int
+        Columns, rows and layers.
+    y_kr : numpy.ndarray
+        float (layers, ny): each row's material y, in units of a.
+    z_k : numpy.ndarray
+        float (layers,): each layer's material z, in units of a.
+    a : float
+        The lattice spacing.
+    X : numpy.ndarray
+        float (N, 3), N = nx·ny·layers, filled in place (lengths in a's units
+        times ``a``).
+    """
     n = 0
     for k in range(layers):
         for r in range(ny):
@@ -172,6 +296,29 @@ def neighbour(k, r, t, ny, layers):  # pragma: no cover - numba
 
     The partner is (k2, r2, c + o); its bond is the forward bond dt of row
     (kt, rt) from column c + ot, in-layer (tab 0, d = dt) or not (tab 1, d = 3 + dt).
+
+    Parameters
+    ----------
+    k, r : int
+        Layer and row of the atom.
+    t : int
+        Neighbour 0…11: 0–1 along x, 2–3 the next row, 4–5 the row before,
+        6–8 the layer above, 9–11 the layer below.
+    ny, layers : int
+        Rows and layers.
+
+    Returns
+    -------
+    tuple of int
+        (k2, r2, o, tab, kt, rt, dt, ot); k2 = −1 when there is no such
+        neighbour.
+
+    Examples
+    --------
+    >>> neighbour(0, 0, 1, 4, 2)
+    (0, 0, -1, 0, 0, 0, 0, -1)
+    >>> neighbour(0, 0, 9, 4, 2)[0]
+    -1
     """
     p = r & 1
     s = -1 if (k & 1) == 0 else 1
@@ -211,6 +358,18 @@ def unwrap(pos, cellx, nx, ny, layers, out):  # pragma: no cover - numba
 
     The parents form a tree of bonds that never cross the seam: (k, r, c−1) for
     c > 0, (k, r−1, 0) for the row starts, (k−1, 0, 0) for the layer starts.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        float (N, 3) positions, ordered k, r, c.
+    cellx : numpy.ndarray
+        float (3,): the period vector ``cell[0]``.
+    nx, ny, layers : int
+        Columns, rows and layers.
+    out : numpy.ndarray
+        float (N, 3), filled in place: ``pos[n] − w·cellx`` with the integer w
+        that brings atom n nearest its parent's new position (atom 0 stays).
     """
     cc = cellx[0] * cellx[0] + cellx[1] * cellx[1] + cellx[2] * cellx[2]
     for k in range(layers):

@@ -21,7 +21,33 @@ __all__ = ["nearest_bond", "atom_sums", "generic", "energy_forces_numpy"]
 
 @njit(cache=True, inline="always")
 def nearest_bond(pos, cellx, cc, i, j, s):  # pragma: no cover - numba
-    """u = x_j + s·c − x_i (c = cellx, cc = c·c), then its nearest image along c (cc > 0)."""
+    """The bond vector u = x_j + s·c − x_i, taken to its nearest image along c.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        float64 positions (N, 3).
+    cellx : numpy.ndarray
+        float64 (3,): the period vector c = ``cell[0]``.
+    cc : float
+        c·c; 0 for no period (no image is taken).
+    i, j : int
+        The bond's atoms.
+    s : int
+        The bond's period shift (−1, 0, +1).
+
+    Returns
+    -------
+    tuple of float
+        (ux, uy, uz), u less the whole number of periods ``round(u·c/cc)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pos = np.array([[0.0, 0, 0], [9.5, 0, 0]])
+    >>> nearest_bond(pos, np.array([10.0, 0, 0]), 100.0, 0, 1, 0)
+    (-0.5, 0.0, 0.0)
+    """
     ux = pos[j, 0] - pos[i, 0] + s * cellx[0]
     uy = pos[j, 1] - pos[i, 1] + s * cellx[1]
     uz = pos[j, 2] - pos[i, 2] + s * cellx[2]
@@ -36,7 +62,37 @@ def nearest_bond(pos, cellx, cc, i, j, s):  # pragma: no cover - numba
 @njit(cache=True)
 def atom_sums(pos, cellx, nx, ny, layers, periodic, rest, width, k, r, c,
               vir):  # pragma: no cover - numba
-    """Atom (k, r, c), nearest image on each bond: (Σ d u, Σ d², max |u|²/r²); virial into vir."""
+    """The sums of atom (k, r, c) over its (at most 12) bonds, nearest image on each.
+
+    With d = ``|u|² − r²`` for each bond vector u from the atom (Eq. `energy2`).
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        float64 positions (N, 3), ordered (layer, row, column), in units of a.
+    cellx : numpy.ndarray
+        float64 (3,): the period vector ``cell[0]`` (zeros when not periodic).
+    nx, ny, layers : int
+        Columns, rows and layers.
+    periodic : bool
+        Whether the sheet is periodic in x.
+    rest : numpy.ndarray
+        The flat table of squared rest lengths r_b² (a²) of
+        :mod:`aseleaf.kernels.grid`.
+    width : int
+        Entries of ``rest`` per (layer, row, direction): 1 or nx + 2.
+    k, r, c : int
+        The atom: layer, row, column.
+    vir : numpy.ndarray
+        float64 (6,) to which Σ d u⊗u over these bonds is added
+        (xx, yy, zz, yz, xz, xy), or empty (size 0) for none.
+
+    Returns
+    -------
+    tuple of float
+        (fx, fy, fz, ee, smax): Σ d u (the force on the atom over 2𝒦/a),
+        Σ d², and the largest stretch ``|u|²/r²``.
+    """
     cc = cellx[0] * cellx[0] + cellx[1] * cellx[1] + cellx[2] * cellx[2]
     n = (k * ny + r) * nx + c
     fx = fy = fz = ee = smax = 0.0
@@ -74,11 +130,56 @@ def atom_sums(pos, cellx, nx, ny, layers, periodic, rest, width, k, r, c,
 @njit(cache=True)
 def generic(pos, cellx, nx, ny, layers, periodic, rest, width, scale, escale, forces, energies,
             vir):  # pragma: no cover - numba
-    """Every atom by :func:`atom_sums` (nearest image on every bond): (Σ_b d², max |u|²/r²).
+    """Eq. `energy2`'s forces for every atom by :func:`atom_sums`, nearest image on every bond.
 
-    The fallback for sheets the stencil cannot take. Forces ×scale, per-atom
-    Σ d² ×escale into ``energies`` unless empty; ``vir`` (unless empty) +=
-    Σ over bond ends of d u⊗u, i.e. 2 Σ_b d u⊗u.
+    The fallback for sheets the stencil cannot take, and the per-atom energies.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        float64 positions (N, 3), ordered (layer, row, column), in units of a.
+    cellx : numpy.ndarray
+        float64 (3,): the period vector ``cell[0]`` (zeros when not periodic).
+    nx, ny, layers : int
+        Columns, rows and layers.
+    periodic : bool
+        Whether the sheet is periodic in x.
+    rest : numpy.ndarray
+        The flat table of squared rest lengths r_b² (a²) of
+        :mod:`aseleaf.kernels.grid`.
+    width : int
+        Entries of ``rest`` per (layer, row, direction): 1 or nx + 2.
+    scale : float
+        Factor of the forces: 2𝒦/a gives F_i = −∂E/∂x_i in 𝒦a².
+    escale : float
+        Factor of each atom's Σ d²: 𝒦/(4a) gives its half-share of its bonds'
+        energy, in 𝒦a³.
+    forces : numpy.ndarray
+        float64 (N, 3), filled in place with scale·Σ d u.
+    energies : numpy.ndarray
+        float64 (N,) filled with escale·Σ d², or empty (size 0) to skip.
+    vir : numpy.ndarray
+        float64 (6,) to which Σ over bond ends of d u⊗u (i.e. 2 Σ_b d u⊗u) is
+        added, or empty.
+
+    Returns
+    -------
+    tuple of float
+        (Σ_b d², max ``|u|²/r²``): the energy is 𝒦/(2a) times the first.
+
+    Examples
+    --------
+    >>> import aseleaf, numpy as np
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> lat, f = atoms.calc.lattice, np.empty((96, 3))
+    >>> pos = atoms.positions * 1.01
+    >>> sum_d2, stretch2 = generic(pos, np.zeros(3), 12, 4, 2, False, lat.rest, lat.width,
+    ...                            2.0, 0.25, f, np.empty(0), np.empty(0))
+    >>> round(stretch2, 4)
+    1.0201
+    >>> atoms.positions = pos
+    >>> bool(np.isclose(sum_d2 / 2, atoms.get_potential_energy()))  # E = 𝒦/(2a) Σ_b d²
+    True
     """
     total = smax = 0.0
     for k in range(layers):
@@ -98,9 +199,49 @@ def generic(pos, cellx, nx, ny, layers, periodic, rest, width, scale, escale, fo
 
 
 def energy_forces_numpy(pos_i3, cellx_3, i_b, j_b, shift_b, rest2_b, K=1.0, a=1.0):
-    """Plain NumPy Eq. `energy2`: (energy, forces_i3, virial_6), the reference and baseline.
+    """Eq. `energy2` in plain NumPy over the bond arrays: the reference and baseline.
 
-    Bond vectors u_b = x_j + n_b·c − x_i, then the nearest image along c.
+    E = 𝒦/(2a) Σ_b (``|u_b|²`` − r_b²)², bond vectors u_b = x_j + n_b·c − x_i,
+    then the nearest image along c.
+
+    Parameters
+    ----------
+    pos_i3 : numpy.ndarray
+        Positions (N, 3), in units of a.
+    cellx_3 : numpy.ndarray
+        The period vector ``cell[0]`` (3,), zeros when not periodic.
+    i_b, j_b : numpy.ndarray
+        int (B,): each bond's atoms.
+    shift_b : numpy.ndarray
+        int (B,): each bond's period shift n_b.
+    rest2_b : numpy.ndarray
+        float (B,): squared rest lengths r_b².
+    K : float, default 1.0
+        The modulus 𝒦.
+    a : float, default 1.0
+        The lattice spacing.
+
+    Returns
+    -------
+    energy : float
+        E, in 𝒦a³.
+    forces_i3 : numpy.ndarray
+        (N, 3): F_i = −∂E/∂x_i.
+    virial_6 : numpy.ndarray
+        (6,): Σ_b (∂E/∂u_b) ⊗ u_b as (xx, yy, zz, yz, xz, xy).
+
+    Examples
+    --------
+    >>> import aseleaf, numpy as np
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> atoms.positions *= 1.01
+    >>> lat = atoms.calc.lattice
+    >>> e, f_i3, v_6 = energy_forces_numpy(atoms.positions, np.zeros(3), lat.i_b, lat.j_b,
+    ...                                    lat.shift_b, lat.rest2_b)
+    >>> bool(np.isclose(e, atoms.get_potential_energy()))
+    True
+    >>> f_i3.shape, v_6.shape
+    ((96, 3), (6,))
     """
     u_b3 = pos_i3[j_b] - pos_i3[i_b] + shift_b[:, None] * cellx_3
     cc = np.dot(cellx_3, cellx_3)

@@ -9,8 +9,8 @@ each atom's own, so there is no scatter and no race). Neighbours are the
 offsets of :mod:`aseleaf.kernels.grid`; free ends (columns 0 and nx − 1) go
 by :func:`aseleaf.kernels.nearest_image.atom_sums`.
 
-It takes no nearest image: it reports the largest |u_b|², and when that
-reaches λ²/4 (λ = |cell[0]|) the caller (:class:`aseleaf.LeafCalculator`)
+It takes no nearest image: it reports the largest ``|u_b|²``, and when that
+reaches λ²/4 (λ = ``|cell[0]|``) the caller (:class:`aseleaf.LeafCalculator`)
 unwraps (:func:`aseleaf.kernels.grid.unwrap`) and, failing that, uses
 :func:`aseleaf.kernels.nearest_image.generic`, which takes the nearest image
 of every bond. :func:`virial` gives Σ_b g_b ⊗ u_b from the stencil's forces.
@@ -37,7 +37,7 @@ def _bits(typingctx, x):  # pragma: no cover - numba typing
     """The IEEE bits of a float64 as an int64: ordered as the float for x ≥ 0.
 
     LLVM vectorises an integer max reduction but not a floating-point one, so
-    the stretch max|u|²/r² is taken over these bits.
+    the stretch ``max |u|²/r²`` is taken over these bits.
     """
     sig = types.int64(types.float64)
 
@@ -60,7 +60,10 @@ def _float(typingctx, b):  # pragma: no cover - numba typing
 
 @njit(fastmath=FASTMATH, error_model="numpy", cache=True)
 def _by_row(S, bx, by, bz, m, xn, yn, zn, r2, inv):  # pragma: no cover - numba
-    """One bond end, rest length of the row: (S + (d u, d²), |u|², |u|²/r²), S = (Σ d u, Σ d²)."""
+    """One bond end, rest length of the row: (S + (d u, d²), ``|u|²``, ``|u|²/r²``).
+
+    S = (Σ d u, Σ d²).
+    """
     ux = bx[m] - xn
     uy = by[m] - yn
     uz = bz[m] - zn
@@ -106,7 +109,7 @@ def _cols9_row(b, own, ST, RS, IR, F, scale, c0, c1):  # pragma: no cover - numb
     (b: the rolling buffer, x, y, z apart); its force, ×scale, goes to
     F[3c…3c+2] (F: the row's forces, flat: one store stream keeps LLVM's alias
     checks few enough for it to vectorise the loop). Rest lengths RS[t], 1/r²
-    IR[t]. Returns (max |u|²/r², max |u|², Σ d²).
+    IR[t]. Returns (``max |u|²/r²``, ``max |u|²``, Σ d²).
     """
     bx, by, bz = b[0], b[1], b[2]
     o = uint64(own)
@@ -275,7 +278,7 @@ def _row(buf, rest, width, k, r, nx, ny, layers, F, scale, c0, c1, st, rs,
          ir):  # pragma: no cover - numba
     """The stencil over columns c0…c1−1 of row (k, r), forces into F.
 
-    Returns (max |u|²/r², max |u|², Σ d² over the bond ends).
+    Returns (``max |u|²/r²``, ``max |u|²``, Σ d² over the bond ends).
     """
     own = _row_setup(k, r, nx, ny, layers, rest, width, st, rs, ir)
     u = 6 if k + 1 < layers else 9  # the layer above or, for the top layer, the one below
@@ -306,11 +309,49 @@ def stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, force
     """Rows r0…r1−1 of every layer: forces ×scale.
 
     out[0] += Σ d² over the bond ends of these atoms (2× their share of Σ_b d²),
-    out[1] = max(out[1], max |u|²/r²), out[2] = max(out[2], max |u|² over the
+    out[1] = max(out[1], ``max |u|²/r²``), out[2] = max(out[2], ``max |u|²`` over the
     columns the stencil takes: all of them when periodic, 1…nx−2 otherwise).
-    No nearest image: valid while every |u| < |cell[0]|/2, which
-    out[2] < |cell[0]|²/4 shows. The free ends of a sheet that is not periodic
-    (columns 0 and nx − 1) go by :func:`atom_sums`.
+    No nearest image: valid while every ``|u| < |cell[0]|/2``, which
+    ``out[2] < |cell[0]|²/4`` shows. The free ends of a sheet that is not
+    periodic (columns 0 and nx − 1) go by :func:`atom_sums`.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        float64 positions (N, 3), ordered (layer, row, column), in units of a.
+    cellx : numpy.ndarray
+        float64 (3,): the period vector ``cell[0]`` (zeros when not periodic).
+    nx, ny, layers : int
+        Columns, rows and layers.
+    periodic : bool
+        Whether the sheet is periodic in x.
+    rest : numpy.ndarray
+        The flat table of squared rest lengths r_b² (a²) of
+        :mod:`aseleaf.kernels.grid`.
+    width : int
+        Entries of ``rest`` per (layer, row, direction): 1 or nx + 2.
+    scale : float
+        Factor of the forces: 2𝒦/a gives F_i = −∂E/∂x_i of Eq. `energy2`.
+    forces : numpy.ndarray
+        float64 (N, 3), C-contiguous; the rows r0…r1−1 of every layer are
+        overwritten.
+    buf : numpy.ndarray
+        float64 scratch (3, 3·layers·(nx + 2)): the rolling buffer of three
+        rows.
+    r0, r1 : int
+        The rows to do, 0 ≤ r0 < r1 ≤ ny.
+    out : numpy.ndarray
+        float64 (3,), updated in place as above (zero it first).
+
+    Examples
+    --------
+    >>> import aseleaf, numpy as np
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> lat, f, out = atoms.calc.lattice, np.empty((96, 3)), np.zeros(3)
+    >>> stencil_rows(atoms.positions * 1.01, np.zeros(3), 12, 4, 2, False, lat.rest,
+    ...              lat.width, 2.0, f, np.empty((3, 3 * 2 * 14)), 0, 4, out)
+    >>> round(float(out[1]), 4)
+    1.0201
     """
     c0, c1 = (0, nx) if periodic else (1, nx - 1)
     st = np.empty(12, dtype=np.int64)
@@ -346,7 +387,36 @@ def stencil_rows(pos, cellx, nx, ny, layers, periodic, rest, width, scale, force
 @njit(parallel=True, cache=True)
 def stencil_parallel(pos, cellx, nx, ny, layers, periodic, rest, width, scale, forces, buf_t,
                      out_t):  # pragma: no cover - numba
-    """:func:`stencil_rows` on len(buf_t) blocks of rows at once, one per thread."""
+    """:func:`stencil_rows` on len(buf_t) blocks of rows at once, one per thread.
+
+    Block t is rows ``t·ny // nt`` … ``(t + 1)·ny // nt − 1`` (nt = len(buf_t)).
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        float64 positions (N, 3), ordered (layer, row, column), in units of a.
+    cellx : numpy.ndarray
+        float64 (3,): the period vector ``cell[0]`` (zeros when not periodic).
+    nx, ny, layers : int
+        Columns, rows and layers.
+    periodic : bool
+        Whether the sheet is periodic in x.
+    rest : numpy.ndarray
+        The flat table of squared rest lengths r_b² (a²) of
+        :mod:`aseleaf.kernels.grid`.
+    width : int
+        Entries of ``rest`` per (layer, row, direction): 1 or nx + 2.
+    scale : float
+        Factor of the forces (2𝒦/a).
+    forces : numpy.ndarray
+        float64 (N, 3), overwritten.
+    buf_t : numpy.ndarray
+        float64 (nt, 3, 3·layers·(nx + 2)): one rolling buffer per block.
+    out_t : numpy.ndarray
+        float64 (nt, 3), zeroed by the caller: the ``out`` of each block
+        (:func:`stencil_rows`); the caller sums column 0 and takes the max of
+        columns 1 and 2.
+    """
     nt = buf_t.shape[0]
     for t in prange(nt):
         r0 = t * ny // nt
@@ -365,6 +435,27 @@ def virial(pos, forces, cellx, nx, ny, layers, periodic, rest, width, scale,
     positions are taken about their mean (ΣF = 0) to keep the sum's rounding
     small. Only the bonds across the seam (s ≠ 0) need evaluating. Into vir
     (xx, yy, zz, yz, xz, xy), no nearest image (as :func:`stencil_rows`).
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        float64 positions (N, 3) the forces were computed at.
+    forces : numpy.ndarray
+        float64 (N, 3): the stencil's forces at ``pos`` (×scale).
+    cellx : numpy.ndarray
+        float64 (3,): the period vector c = ``cell[0]``.
+    nx, ny, layers : int
+        Columns, rows and layers.
+    periodic : bool
+        Whether the sheet is periodic in x (only then are seam bonds added).
+    rest : numpy.ndarray
+        The flat table of squared rest lengths (:mod:`aseleaf.kernels.grid`).
+    width : int
+        Entries of ``rest`` per (layer, row, direction): 1 or nx + 2.
+    scale : float
+        The factor the forces were computed with.
+    vir : numpy.ndarray
+        float64 (6,), overwritten with the symmetrised sum.
     """
     n = len(pos)
     m0 = m1 = m2 = 0.0

@@ -3,12 +3,12 @@
 Eq. `energy2` has no self-avoidance: folds of a relaxed sheet can pass through
 each other. This optional term (``strip(..., contact=True)``) adds a one-sided
 bond of Eq. `energy2`'s own form between every pair of atoms that are far
-apart along the sheet at rest and close in space,
+apart along the sheet at rest and close in space::
 
     E_c = s𝒦/(2a) Σ_{(i,j) far} [min(0, |u_ij|² − r_c²)]²,
 
 u_ij = x_j + n c − x_i (n the image across the x period c = cell[0]). Its
-value and first derivative vanish at |u| = r_c, so it is C¹ there; like
+value and first derivative vanish at ``|u| = r_c``, so it is C¹ there; like
 Eq. `energy2` it is a polynomial in the positions (no square root).
 
 A pair is *far* when its rest distance D = √(Δ·ḡ·Δ) exceeds the exclusion m

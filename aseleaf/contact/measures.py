@@ -26,14 +26,67 @@ def overlaps(atoms: Atoms, distance: float = 0.5, material_distance: float = 4.0
     at rest (the rest distance D of :mod:`aseleaf.contact.search`, the material distance where
     g = 1).
 
-    ``atoms`` is an aseleaf sheet (its LeafCalculator carries the sheet and metric).
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet (its LeafCalculator carries the sheet and metric).
+    distance : float, default 0.5
+        The distance in space (units of a) within which an atom overlaps.
+    material_distance : float, default 4.0
+        The rest distance (units of a) beyond which a neighbour counts.
+
+    Returns
+    -------
+    int
+        The number of atoms :func:`overlapping` marks.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``atoms`` is not an aseleaf sheet or a distance is not positive.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> overlaps(aseleaf.strip(12, 4, "1"))
+    0
     """
     return int(overlapping(atoms, distance, material_distance).sum())
 
 
 def overlapping(atoms: Atoms, distance: float = 0.5,
                 material_distance: float = 4.0) -> np.ndarray:
-    """Per atom (N,) bool: the atoms :func:`overlaps` counts."""
+    """Which atoms overlap: those :func:`overlaps` counts.
+
+    An atom overlaps when it is within ``distance`` in space of an atom more
+    than ``material_distance`` from it at rest (pairs found by
+    :func:`aseleaf.contact.far_pairs`).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An aseleaf sheet of N atoms.
+    distance : float, default 0.5
+        The distance in space, units of a.
+    material_distance : float, default 4.0
+        The rest distance, units of a.
+
+    Returns
+    -------
+    numpy.ndarray
+        bool (N,), True for the atoms of the far pairs found.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        As :func:`overlaps`.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> overlapping(aseleaf.strip(12, 4, "1")).shape
+    (96,)
+    """
     params = getattr(getattr(atoms, "calc", None), "parameters", None) or {}
     if "sheet" not in params or "metric" not in params:
         raise InputError("overlaps() needs an aseleaf sheet (Atoms from aseleaf.strip, "

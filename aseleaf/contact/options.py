@@ -41,8 +41,20 @@ __all__ = ["ContactSpec", "DEFAULTS", "KEYS", "problems", "resolve"]
 
 @dataclass(frozen=True)
 class ContactSpec:
-    """The contact term's parameters: r_c, s (×𝒦), m and the Verlet skin (lengths absolute;
-    the defaults are those of a = 1, the one place they are written)."""
+    """The contact term's parameters (lengths absolute; the defaults are those of a = 1,
+    the one place they are written).
+
+    Attributes
+    ----------
+    radius : float, default 1.0
+        The contact radius r_c: pairs closer than this are repelled.
+    stiffness : float, default 1.0
+        s, in units of 𝒦: E_c = s𝒦/(2a) Σ [min(0, ``|u|²`` − r_c²)]².
+    exclusion : float, default 4.0
+        m: only pairs farther apart than this at rest are repelled.
+    skin : float, default 0.5
+        The Verlet list's skin (≥ 0).
+    """
 
     radius: float = 1.0
     stiffness: float = 1.0
@@ -50,6 +62,7 @@ class ContactSpec:
     skin: float = 0.5
 
     def todict(self) -> dict[str, float]:
+        """The parameters as a dict of :data:`KEYS`."""
         return asdict(self)
 
 
@@ -68,6 +81,25 @@ def problems(contact: Any, a: float = 1.0) -> list[str]:
 
     Lengths must be finite and > 0 (the skin ≥ 0), the stiffness > 0, and the
     radius below the exclusion.
+
+    Parameters
+    ----------
+    contact : None, bool or dict
+        The option as given (a dict takes some of :data:`KEYS`).
+    a : float, default 1.0
+        The lattice spacing the default lengths are scaled by.
+
+    Returns
+    -------
+    list of str
+        One message per problem; empty when the option is good.
+
+    Examples
+    --------
+    >>> problems(True)
+    []
+    >>> problems({"radius": 5.0})
+    ['contact.radius = 5 must be below contact.exclusion = 4 (the rest distance ...']
     """
     if contact is None or isinstance(contact, bool):
         return []
@@ -99,6 +131,31 @@ def resolve(contact: Any, a: float = 1.0) -> dict[str, float] | None:
 
     ``None`` or ``False``: off. ``True``: :data:`DEFAULTS` (lengths × a). A
     dict: those keys, the rest from the defaults.
+
+    Parameters
+    ----------
+    contact : None, bool or dict
+        The option as given.
+    a : float, default 1.0
+        The lattice spacing the default lengths are scaled by.
+
+    Returns
+    -------
+    dict or None
+        radius, stiffness, exclusion, skin as floats (lengths absolute), or
+        None when contact is off.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If :func:`problems` finds any, all of them in one message.
+
+    Examples
+    --------
+    >>> resolve(True, a=2.0)
+    {'radius': 2.0, 'stiffness': 1.0, 'exclusion': 8.0, 'skin': 1.0}
+    >>> resolve({"skin": 0.25}) ["skin"], resolve(False)
+    (0.25, None)
     """
     bad = problems(contact, a)
     if bad:

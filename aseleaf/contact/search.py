@@ -39,7 +39,15 @@ FREE, CELL, CLOSED = 0, 1, 2  # material x: free ends, periodic with a cell, a c
 
 
 class Searched(Protocol):
-    """What :func:`far_pairs` reads of a sheet: a :class:`aseleaf.contact.Contact`."""
+    """What :func:`far_pairs` reads of a sheet: a :class:`aseleaf.contact.Contact`.
+
+    Attributes
+    ----------
+    spec : aseleaf.lattice.SheetSpec
+        The sheet.
+    mode : int
+        Material x without a cell: :data:`FREE` or :data:`CLOSED`.
+    """
 
     spec: SheetSpec
     mode: int
@@ -57,6 +65,37 @@ def far_pairs(model: Searched, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: 
     The search goes by blocks of the lattice (:meth:`aseleaf.contact.Contact.blocks`):
     a pair of blocks farther apart in space than ``cutoff``, or all of whose
     atom pairs are nearer than ``exclusion`` at rest, is skipped whole.
+
+    Parameters
+    ----------
+    model : Searched
+        The sheet's material data (a :class:`aseleaf.contact.Contact`).
+    pos_i3 : numpy.ndarray
+        Positions (N, 3), units of a.
+    cellx_3 : numpy.ndarray
+        The period ``cell[0]`` (3,); zeros for a free strip or a cylinder
+        (then ``model.mode`` decides material x).
+    cutoff : float
+        The distance in space below which a pair is kept.
+    exclusion : float
+        The rest distance D above which a pair is far; above ``cutoff``.
+
+    Returns
+    -------
+    i_p, j_p, n_p : numpy.ndarray
+        int64 (P,) each: the pairs' atoms and the image of j.
+
+    Examples
+    --------
+    >>> import aseleaf, numpy as np
+    >>> from aseleaf.contact import Contact, resolve
+    >>> from aseleaf.lattice import SheetSpec
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> p = atoms.calc.parameters
+    >>> model = Contact(SheetSpec(**p["sheet"]), p["metric"], resolve(True))
+    >>> i_p, j_p, n_p = far_pairs(model, atoms.positions, np.zeros(3), 1.5, 4.0)
+    >>> len(i_p)  # a flat sheet: nothing close in space is far at rest
+    0
     """
     s = model.spec
     cellx_3 = np.asarray(cellx_3, dtype=np.float64)
@@ -86,7 +125,43 @@ def far_pairs(model: Searched, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: 
 def lattice_blocks(spec: SheetSpec, X_i3: np.ndarray, g_i3: np.ndarray,
                    diameter: float) -> tuple[np.ndarray, ...]:
     """The blocks of :meth:`aseleaf.contact.Contact.blocks`: runs of columns of rest
-    diameter ≲ ``diameter``."""
+    diameter ≲ ``diameter``.
+
+    Parameters
+    ----------
+    spec : aseleaf.lattice.SheetSpec
+        The sheet.
+    X_i3 : numpy.ndarray
+        Material positions (N, 3), ordered (layer, row, column).
+    g_i3 : numpy.ndarray
+        The metric (g_xx, g_xy, g_yy) at each atom, (N, 3).
+    diameter : float
+        The largest rest diameter of a block (a run is at least one column).
+
+    Returns
+    -------
+    order : numpy.ndarray
+        int64 (N,): the atoms, block by block (slots t).
+    start : numpy.ndarray
+        int64 (nb + 1,): block b is slots start[b]:start[b + 1].
+    rest : numpy.ndarray
+        float (nb, 9): each block's material x, y, z ranges (lo, hi) and max
+        g_xx, ``|g_xy|``, g_yy.
+    X_t, g_t : numpy.ndarray
+        ``X_i3[order]`` and ``g_i3[order]``, contiguous.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> from aseleaf.contact import Contact, resolve
+    >>> from aseleaf.lattice import SheetSpec
+    >>> p = aseleaf.strip(12, 4, "1").calc.parameters
+    >>> model = Contact(SheetSpec(**p["sheet"]), p["metric"], resolve(True))
+    >>> order, start, rest, X_t, g_t = lattice_blocks(model.spec, model.material_i3,
+    ...                                               model.g_i3, 3.0)
+    >>> len(start) - 1, rest.shape  # runs of 3 columns: 4 per row, 4 rows
+    (16, (16, 9))
+    """
     nl, ny, nx = spec.layers, spec.ny, spec.nx
     sx_r = np.sqrt(g_i3[:, 0].reshape(nl, ny, nx).max(axis=(0, 2))) * spec.a  # x spacing at rest
     y_kr = X_i3[:, 1].reshape(nl, ny, nx)[:, :, 0]
@@ -258,7 +333,7 @@ def _gap2(box, A, B, shift):  # pragma: no cover - numba
 def _box_rest_bound2(x0, x1, y0, y1, z0, z1, gxx, gxy, gyy, rest, B, mode, n,
                      L):  # pragma: no cover - numba
     """An upper bound on D² = Δ·ḡ·Δ from the material box [x0, x1]×[y0, y1]×[z0, z1], whose
-    metric is bounded by (gxx, |gxy|, gyy), to block B (at image n).
+    metric is bounded by (gxx, ``|gxy|``, gyy), to block B (at image n).
 
     A cylinder takes the least over the images −1, 0, 1 (the atoms' nearest
     material image is no farther than any one of them).

@@ -1,6 +1,6 @@
 """The self-contact term E_c of one sheet: its material data, Verlet lists and evaluation.
 
-:class:`Contact` evaluates E_c = s𝒦/(2a) Σ_{(i,j) far} [min(0, |u_ij|² − r_c²)]²
+:class:`Contact` evaluates E_c = s𝒦/(2a) Σ_{(i,j) far} [min(0, ``|u_ij|²`` − r_c²)]²
 (:mod:`aseleaf.contact`) over a Verlet list in two levels. The *searched*
 list holds the far pairs closer than r_c + skin (:func:`aseleaf.contact.far_pairs`);
 it is rebuilt only when an atom has moved more than skin/2 since it was built,
@@ -36,6 +36,28 @@ class Contact:
 
     ``evaluate`` adds the term to forces, per-atom energies and the virial and
     returns its energy; the list is rebuilt when needed (``rebuilds`` counts).
+
+    Parameters
+    ----------
+    spec : aseleaf.lattice.SheetSpec
+        The sheet (its nx, ny, layers, spacing a, periodicity).
+    metric : aseleaf.metric.Metric or dict
+        The imposed metric g, whose rest distances decide which pairs are far.
+    params : dict
+        The contact parameters radius, stiffness, exclusion, skin (lengths in
+        the sheet's units), as :func:`aseleaf.contact.resolve` gives them.
+    K : float, default 1.0
+        The modulus 𝒦; the term's prefactor is stiffness·𝒦/(2a).
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> from aseleaf.contact import resolve
+    >>> from aseleaf.lattice import SheetSpec
+    >>> p = aseleaf.strip(12, 4, "1").calc.parameters
+    >>> term = Contact(SheetSpec(**p["sheet"]), p["metric"], resolve(True))
+    >>> term.g_i3.shape, term.scale
+    ((96, 3), 0.5)
     """
 
     def __init__(self, spec: SheetSpec, metric: Metric | dict, params: dict[str, float],
@@ -66,7 +88,7 @@ class Contact:
         A block is a run of columns of one row, all layers; block b holds atoms
         order[start[b]:start[b + 1]] (slots t, in which X_t and g_t hold their
         material positions and metrics), and rest[b] = (x, y, z ranges of their
-        material positions, max g_xx, |g_xy|, g_yy). Its run is as long as keeps
+        material positions, max g_xx, ``|g_xy|``, g_yy). Its run is as long as keeps
         its rest diameter below (exclusion − cutoff)/2: two such blocks within
         cutoff of each other in a sheet near rest are then nearer than the
         exclusion and skipped without looking at their atoms.
@@ -126,7 +148,26 @@ class Contact:
                  energies_i: np.ndarray, virial_6: np.ndarray) -> float:
         """E_c (one-sided bonds of Eq. `energy2`'s form); −∂E_c/∂x into forces_i3, half of
         each pair's term into energies_i and Σ (∂E_c/∂u) ⊗ u into virial_6 (each skipped
-        when empty)."""
+        when empty).
+
+        Parameters
+        ----------
+        pos_i3 : numpy.ndarray
+            float64 positions (N, 3).
+        cellx_3 : numpy.ndarray
+            float64 (3,): the period ``cell[0]`` (zeros for none).
+        forces_i3 : numpy.ndarray
+            float64 (N, 3), added to in place.
+        energies_i : numpy.ndarray
+            float64 (N,) added to in place, or empty (size 0).
+        virial_6 : numpy.ndarray
+            float64 (6,) added to (xx, yy, zz, yz, xz, xy), or empty.
+
+        Returns
+        -------
+        float
+            E_c, in 𝒦a³.
+        """
         i_p, j_p, n_p = self.pairs(pos_i3, cellx_3)
         r = self.params.radius
         if energies_i.size == 0 and virial_6.size == 0:

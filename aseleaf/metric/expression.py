@@ -57,6 +57,35 @@ def compile_expression(text: str) -> Scalar:
     sinh, abs. Anything else (attributes, subscripts, other names, keyword
     arguments, ...) is refused with a :class:`MetricError`; the text is
     never passed to ``eval``.
+
+    Parameters
+    ----------
+    text : str
+        The expression, at most 2000 characters and 400 syntax nodes (for
+        instance ``"1 - y/63.66"``, Eq. `linear_metric`).
+
+    Returns
+    -------
+    Scalar
+        f(x, y): NumPy arrays (material coordinates, units of a) broadcast
+        together to a float array of their shape.
+
+    Raises
+    ------
+    aseleaf.errors.MetricError
+        If ``text`` is not a string, too long, does not parse, or uses anything
+        not allowed (``^`` is refused with a hint to write ``**``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = compile_expression("1 + x*y")
+    >>> f(np.array([1.0, 2.0]), np.array([3.0, 3.0]))
+    array([4., 7.])
+    >>> compile_expression("y^2")
+    Traceback (most recent call last):
+    ...
+    aseleaf.errors.MetricError: '^' is not a power in 'y^2': use ** for powers (y**2, not y^2)
     """
     if not isinstance(text, str):
         raise MetricError(f"an expression must be a string, got {type(text).__name__}")
@@ -118,7 +147,24 @@ def _compile_node(node: ast.AST, text: str) -> Scalar:
 
 
 def variables_of(text: str) -> set[str]:
-    """The variables (x, y) an expression that compiles uses."""
+    """The variables (x, y) an expression that compiles uses.
+
+    Parameters
+    ----------
+    text : str
+        An expression :func:`compile_expression` accepts (it is parsed again
+        here, not checked).
+
+    Returns
+    -------
+    set of str
+        A subset of {"x", "y"}.
+
+    Examples
+    --------
+    >>> variables_of("sqrt(1 + y**2)"), variables_of("2")
+    ({'y'}, set())
+    """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntaxWarning)
         tree = ast.parse(text.strip(), mode="eval")

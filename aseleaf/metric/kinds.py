@@ -50,6 +50,12 @@ class Metric:
     Subclasses implement :meth:`tensor` and :meth:`todict` and set ``kind``,
     the name :func:`~aseleaf.metric.from_dict` knows them by.
 
+    Attributes
+    ----------
+    kind : str
+        The name :func:`~aseleaf.metric.from_dict` knows the subclass by
+        ("linear", "expression", ...); empty for the base class.
+
     Raises
     ------
     MetricError
@@ -349,7 +355,7 @@ class Inverse(DiagonalMetric):
     ----------
     k : float
         The rate, a finite number. On a cylinder of radius R∞ with its rim at
-        y = 0 the bound of Eq. `G-B6` is R∞|k|: Fig. `trumpet` (a) has
+        y = 0 the bound of Eq. `G-B6` is :math:`R_\infty |k|`: Fig. `trumpet` (a) has
         k = 2π/300 (bound 1) and (b) k = 1/2 (bound 23.87), with R∞ = 300/2π.
 
     Raises

@@ -22,7 +22,15 @@ __all__ = ["YProfile", "y_profile"]
 
 @dataclass(frozen=True)
 class YProfile:
-    """√g_xx(y) and ∂√g_xx/∂y of a metric that depends on y alone, with g_xy = 0, g_yy = 1."""
+    """√g_xx(y) and ∂√g_xx/∂y of a metric that depends on y alone, with g_xy = 0, g_yy = 1.
+
+    Attributes
+    ----------
+    sqrt_gxx : callable
+        y (array, material units of a) → √g_xx(y), an array of y's shape.
+    dsqrt_gxx : callable
+        y → ∂√g_xx/∂y (per a).
+    """
 
     sqrt_gxx: Callable[[np.ndarray], np.ndarray]
     dsqrt_gxx: Callable[[np.ndarray], np.ndarray]
@@ -34,7 +42,30 @@ def y_profile(metric: Metric | dict) -> YProfile:
     Every :class:`DiagonalMetric` has one; an :class:`Expression` has one when
     its text does not use x; a :class:`Tensor` when g_xx does not use x,
     g_xy = 0 and g_yy = 1. Derivatives not known exactly are central
-    differences (step 1e-5·max(1, |y|)).
+    differences (step 1e-5·max(1, ``|y|``)).
+
+    Parameters
+    ----------
+    metric : aseleaf.metric.Metric or dict
+        A metric, or a table :func:`aseleaf.metric.from_dict` reads.
+
+    Returns
+    -------
+    YProfile
+        The profile's √g_xx(y) and its derivative.
+
+    Raises
+    ------
+    aseleaf.errors.MetricError
+        If the metric depends on x, has g_xy ≠ 0 or g_yy ≠ 1 (or
+        :func:`~aseleaf.metric.from_dict` refuses it).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = y_profile({"sqrt_gxx": "1 + y/10"})
+    >>> p.sqrt_gxx(np.array([0.0, 5.0])), p.dsqrt_gxx(np.array([0.0]))
+    (array([1. , 1.5]), array([0.1]))
     """
     metric = from_dict(metric)
     if isinstance(metric, DiagonalMetric):

@@ -1,5 +1,7 @@
 """The ``aseleaf`` command: one module per subcommand, each with ``add_arguments`` and ``run``.
 
+Usage::
+
     aseleaf relax CONFIG.toml --out DIR    relax a sheet; DIR/leaf.traj, leaf.glb, summary.json
     aseleaf relax --resume DIR             continue a stopped run from DIR/checkpoint.npz
     aseleaf info X.traj                    what a trajectory holds, overlaps, self-intersections

@@ -11,6 +11,13 @@ INFO_STABILITY_ATOMS = 20_000
 
 
 def add_arguments(parser) -> None:
+    """Declare ``aseleaf info``'s arguments: the trajectory, ``--json``, ``--stability``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, one of the subparsers of :func:`aseleaf.cli.main`.
+    """
     parser.add_argument("traj")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--stability", action=argparse.BooleanOptionalAction, default=None,
@@ -19,6 +26,26 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Print what a trajectory holds: frames, atoms, bonds, sheet, metric, energy (𝒦a³),
+    fmax, the contact report (:func:`aseleaf.mesh.contact_report`) and, for sheets up to
+    :data:`INFO_STABILITY_ATOMS` atoms or with ``--stability``, the lowest Hessian
+    eigenvalues; as aligned lines or JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments :func:`add_arguments` declares, parsed.
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If the file is not an aseleaf trajectory.
+    """
     from ..calculator import fmax
     from ..io import load, read_frames
     from ..mesh import contact_report

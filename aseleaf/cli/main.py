@@ -21,8 +21,35 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command ``argv``; its exit code. Ctrl-C or SIGTERM at any moment (imports, kernel
-    compilation, the start shape, the run) is one line on stderr and exit 130."""
+    """Run the command ``argv`` and return its exit code.
+
+    Ctrl-C or SIGTERM at any moment (imports, kernel compilation, the start
+    shape, the run) is one line on stderr and exit 130; an
+    :class:`~aseleaf.errors.InputError` or an ``OSError`` is one line
+    ``aseleaf: error: ...`` on stderr and exit 2, never a traceback.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``aseleaf`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code (:mod:`aseleaf.cli`): 0 done, 2 bad input, 3 diverged,
+        4 not converged, 130 interrupted.
+
+    Raises
+    ------
+    SystemExit
+        From argparse, for ``--help``, ``--version`` and arguments it refuses
+        (those with code 2).
+
+    Examples
+    --------
+    >>> main(["export", "no-such.traj", "out.glb"])  # "aseleaf: error: ..." on stderr
+    2
+    """
     with _sigterm_interrupts():
         try:
             args = _parser().parse_args(argv)

@@ -11,6 +11,14 @@ HELP = "make a figure of the paper by its label"
 
 
 def add_arguments(parser) -> None:
+    """Declare ``aseleaf paper``'s arguments: the figure label, ``--out``, ``--quick``,
+    ``--contact``, ``--start``, ``--list``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, one of the subparsers of :func:`aseleaf.cli.main`.
+    """
     parser.add_argument("name", nargs="?", help="figure label (see --list)")
     parser.add_argument("--out", help="output folder")
     parser.add_argument("--quick", action="store_true", help="small sizes, under a minute")
@@ -21,6 +29,25 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Make a figure of the paper (:func:`aseleaf.paper.make`) into ``--out``, writing
+    NAME_summary.json there and printing its headline and files; with ``--list`` or no
+    name, list the figures.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments :func:`add_arguments` declares, parsed.
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If a name is given without ``--out``, or the name is unknown.
+    """
     from .. import paper
 
     if args.list or not args.name:

@@ -15,6 +15,14 @@ RELAX_FILES = ("leaf.traj", "summary.json", "checkpoint.npz", "relax.log")
 
 
 def add_arguments(parser) -> None:
+    """Declare ``aseleaf relax``'s arguments: the config, ``--out``, ``--resume``,
+    ``--overwrite``, ``--quiet``, ``--force``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, one of the subparsers of :func:`aseleaf.cli.main`.
+    """
     parser.add_argument("config", nargs="?", help="TOML file with [sheet], [metric], [relax]")
     parser.add_argument("--out", help="output folder")
     parser.add_argument("--resume", nargs="?", const=True, default=False, metavar="DIR",
@@ -27,7 +35,26 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    """Relax a config's sheet into --out, checkpointing; --resume continues a stopped run."""
+    """Relax a config's sheet into --out, checkpointing; --resume continues a stopped run.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments :func:`add_arguments` declares, parsed.
+
+    Returns
+    -------
+    int
+        0 converged, :data:`~aseleaf.cli.EXIT_NOT_CONVERGED` (4),
+        :data:`~aseleaf.cli.EXIT_DIVERGED` (3) or :data:`~aseleaf.cli.EXIT_INTERRUPTED`
+        (130); the summary.json written says which.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If the folders, the config or a resumed run's config are not right, or the
+        memory estimate is too large without ``--force``.
+    """
     out = _relax_out(args)
     paths = {name: out / name for name in RELAX_FILES}
     cfg = _resumed_config(args, paths) if args.resume else _new_config(args, paths)

@@ -11,6 +11,14 @@ HELP = "a lit 3-D view of a sheet, as the figures draw it"
 
 
 def add_arguments(parser) -> None:
+    """Declare ``aseleaf render``'s arguments: the trajectory, the output file and the
+    view (frame, colouring, elevation, azimuth, tiles, zoom, title, dpi).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, one of the subparsers of :func:`aseleaf.cli.main`.
+    """
     parser.add_argument("traj")
     parser.add_argument("-o", "--out", help="PNG or PDF (default: beside the trajectory, .png)")
     parser.add_argument("--frame", type=int, default=-1, help="trajectory frame (default the last)")
@@ -27,6 +35,25 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Draw a lit 3-D view of a frame (:func:`aseleaf.plots.render_sheet`) and print the
+    file written.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments :func:`add_arguments` declares, parsed.
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``--tiles`` or ``--dpi`` < 1, ``--zoom`` ≤ 0, the suffix is not an image
+        one, or the file not an aseleaf trajectory.
+    """
     from .. import plots
     from ..io import load
 

@@ -13,6 +13,14 @@ HELP = "Euler–Lagrange solution of Eq. VAR4 by shooting"
 
 
 def add_arguments(parser) -> None:
+    """Declare ``aseleaf shoot``'s arguments: ``--sqrt-g0``, ``--theta-f``, ``--C1``,
+    ``--C2``, ``--guess``, ``--segments``, ``--json``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, one of the subparsers of :func:`aseleaf.cli.main`.
+    """
     parser.add_argument("--sqrt-g0", required=True, help="L/λ, e.g. 4/3")
     parser.add_argument("--theta-f", required=True, help="period in θ, e.g. pi")
     parser.add_argument("--C1", default="2", help="bending modulus of Eq. MIN1 (default 2)")
@@ -25,6 +33,26 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Solve the Euler–Lagrange equations of Eq. `VAR4` by shooting
+    (:func:`aseleaf.elastica.shoot`) and print the solution (u4, phidot0, px, θ_f,
+    √g0, E in 𝒦a³), as a line or JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments :func:`add_arguments` declares, parsed.
+
+    Returns
+    -------
+    int
+        0, or :data:`~aseleaf.cli.EXIT_DIVERGED` (3) when shooting fails.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If a number does not parse or is not finite, ``--guess`` is not three
+        numbers, or the solver refuses its arguments.
+    """
     from .. import elastica
 
     sqrt_g0 = _number(args.sqrt_g0, "--sqrt-g0")

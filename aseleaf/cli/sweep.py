@@ -12,6 +12,14 @@ HELP = "relax every point of a sweep file on Dask, into ase.db"
 
 
 def add_arguments(parser) -> None:
+    """Declare ``aseleaf sweep``'s arguments: the sweep config, ``--db``, ``--workers``,
+    ``--scheduler``, ``--checkpoints``, ``--remeasure``, ``--quiet``, ``--force``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, one of the subparsers of :func:`aseleaf.cli.main`.
+    """
     parser.add_argument("config", help="TOML relax config with a [sweep] table (grid, zip)")
     parser.add_argument("--db", required=True, metavar="TARGET",
                         help="results.db (SQLite) or postgresql://user@host:port/dbname")
@@ -32,7 +40,24 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    """Validate every point, then run those not done yet; exit 3 if any point failed."""
+    """Validate every point, then run those not done yet; exit 3 if any point failed.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments :func:`add_arguments` declares, parsed.
+
+    Returns
+    -------
+    int
+        0, or :data:`~aseleaf.cli.EXIT_DIVERGED` (3) if any point failed.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``--workers`` < 1, both ``--workers`` and ``--scheduler`` are given, or
+        the sweep file is bad.
+    """
     from ..sweep.run import run_sweep
     from ..sweep.spec import load_sweep
 

@@ -9,6 +9,14 @@ HELP = "one key of a sweep's rows against another"
 
 
 def add_arguments(parser) -> None:
+    """Declare ``aseleaf sweep-plot``'s arguments: the database, ``--x``, ``--y``,
+    ``--by``, ``--where``, ``--lowest``, ``--log``, ``--out``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, one of the subparsers of :func:`aseleaf.cli.main`.
+    """
     parser.add_argument("db", metavar="TARGET", help="the --db of aseleaf sweep")
     parser.add_argument("--x", required=True, help="key on the x axis, e.g. metric_k or bound")
     parser.add_argument("--y", required=True, help="key on the y axis, e.g. ripples or energy")
@@ -22,6 +30,25 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """Print one key of a sweep's rows against another, aggregated per point (mean ±
+    std [min, max], or the row of lowest ``--lowest``), and plot it
+    (:func:`aseleaf.plots.sweep`); print the file written.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments :func:`add_arguments` declares, parsed.
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If the database does not exist or a key or query is not valid.
+    """
     from .. import plots
     from ..sweep import db as sweep_db
 

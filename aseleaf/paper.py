@@ -30,6 +30,18 @@ FIGURES: dict[str, tuple[str, str]] = {
 
 
 def names() -> list[str]:
+    """The labels of the paper's figures, in :data:`FIGURES`' order.
+
+    Returns
+    -------
+    list of str
+        The LaTeX labels :func:`make` takes.
+
+    Examples
+    --------
+    >>> names()[:2]
+    ['Membrane_setup', 'trumpet']
+    """
     return list(FIGURES)
 
 
@@ -40,6 +52,39 @@ def make(name: str, out: str | Path, quick: bool = False, contact: bool | dict |
     ``contact`` (the self-contact option of :mod:`aseleaf.contact`) and
     ``start`` go to figures whose ``make`` takes them (contact: Fig.
     `Membrane_setup` and Fig. `trumpet`; start: Fig. `Membrane_setup`, "waves" or "ramp").
+
+    Parameters
+    ----------
+    name : str
+        A figure label, a key of :data:`FIGURES`.
+    out : str or pathlib.Path
+        The folder to write into (created if missing).
+    quick : bool, default False
+        Small sizes that run in under a minute.
+    contact : bool, dict or None, optional
+        The self-contact option, for figures that take it (None or False: not
+        passed).
+    start : str, optional
+        The start shape, for figures that take it.
+
+    Returns
+    -------
+    dict
+        The figure's summary of what it measured; ``"files"`` lists the files
+        written.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``name`` is not a figure, or ``contact`` or ``start`` is given to a
+        figure that takes none.
+
+    Examples
+    --------
+    >>> make("trumpet", "figures", start="waves")
+    Traceback (most recent call last):
+    ...
+    aseleaf.errors.InputError: figure 'trumpet' takes no start option; figures with one: ...
     """
     if name not in FIGURES:
         raise InputError(f"unknown figure {name!r}; the paper's figures are {', '.join(FIGURES)}")
@@ -64,7 +109,21 @@ def _takes(module_name: str) -> set[str]:
 
 
 def script(name: str, argv: list[str] | None = None) -> int:
-    """``python examples/NAME.py --out DIR [--quick]``: make one figure, print its summary."""
+    """``python examples/NAME.py --out DIR [--quick]``: make one figure, print its summary.
+
+    Parameters
+    ----------
+    name : str
+        The figure label (a key of :data:`FIGURES`).
+    argv : list of str, optional
+        The script's arguments (default: ``sys.argv[1:]``): ``--out DIR``
+        (default ``figures``) and ``--quick``.
+
+    Returns
+    -------
+    int
+        0; the summary of :func:`make` is printed as JSON.
+    """
     import argparse
     import json
 

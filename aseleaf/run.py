@@ -37,7 +37,34 @@ PROGRESS_SECONDS = 30.0
 
 
 class Guard:
-    """Watch for NaN/Inf, flying atoms and runaway energy; remember the last good state."""
+    """Watch for NaN/Inf, flying atoms and runaway energy; remember the last good state.
+
+    :meth:`check` raises :class:`~aseleaf.errors.RelaxDiverged` when the
+    calculator's last energy or forces are not finite, the energy has risen
+    above 100·``|E_0|`` + N (𝒦a³; E_0 the first energy checked), or, every
+    :attr:`every` steps, a bond is stretched more than :data:`MAX_STRETCH`
+    times its rest length; at those steps the state is also remembered as
+    good, and :meth:`restore` puts it back.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The sheet being relaxed, with its LeafCalculator.
+    maxstep : float or None
+        The optimizer's step size, quoted in the failure's hint.
+    step : int, default 0
+        The step of the starting state (the first good one).
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> atoms = aseleaf.strip(12, 4, "1")
+    >>> _ = atoms.get_forces()
+    >>> guard = Guard(atoms, maxstep=0.1)
+    >>> guard.check(0)
+    >>> guard.ok, guard.good[2]
+    (True, 0)
+    """
 
     every = 10
 
@@ -47,6 +74,7 @@ class Guard:
         self.e0: float | None = None
 
     def check(self, step: int) -> None:
+        """Check the calculator's last results at ``step``; RelaxDiverged if they are bad."""
         calc = self.atoms.calc
         e = calc.results.get("energy", np.nan)
         f = calc.results.get("forces")
@@ -71,6 +99,7 @@ class Guard:
                             f"(step {self.good[2]}) is kept")
 
     def restore(self) -> None:
+        """Put back the last good positions and cell, and its step in ``atoms.info``."""
         self.atoms.positions, self.atoms.cell = self.good[0], self.good[1]
         self.atoms.info["step"] = self.good[2]
 
@@ -79,7 +108,20 @@ class StopRequest:
     """While active, SIGINT and SIGTERM ask the loop to stop at the next step.
 
     A second signal raises KeyboardInterrupt at once. Outside the main thread
-    (where Python cannot install handlers) it does nothing.
+    (where Python cannot install handlers) it does nothing. ``requested`` and
+    ``signum`` say whether, and by which signal, a stop was asked for; the old
+    handlers are put back on exit.
+
+    Parameters
+    ----------
+    enabled : bool, default True
+        False: a context that installs nothing (``requested`` stays False).
+
+    Examples
+    --------
+    >>> with StopRequest() as stop:
+    ...     stop.requested
+    False
     """
 
     def __init__(self, enabled: bool = True):
@@ -209,6 +251,47 @@ class Run:
     ``saved`` is a loaded checkpoint to continue from (or None): its step,
     history and the trajectory up to its step are kept. ``started``: the
     ``time.perf_counter()`` this part's wall time counts from (default: now).
+
+    Used as a context manager: entering opens the trajectory (cut back to the
+    checkpoint's step on resume) and installs the :class:`StopRequest`;
+    :meth:`loop` runs the optimizer; leaving writes the last frame, the final
+    checkpoint and, after a :class:`~aseleaf.errors.RelaxDiverged`, restores
+    the :class:`Guard`'s last good state.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The sheet, with its LeafCalculator.
+    target : ase.Atoms or ase.filters.Filter
+        What the optimizer moves: ``atoms``, or a cell filter when the period
+        is free (its ``orig_cell`` goes into the checkpoint).
+    opt : ase.optimize.optimize.Optimizer
+        The optimizer, on ``target``; restored from ``saved`` if given.
+    steps : int
+        The step budget, counted from step 0 of the whole run.
+    trajectory : str or pathlib.Path, optional
+        The .traj to write; None for none.
+    traj_interval : int, default 100
+        Steps between trajectory frames (the last is written too).
+    checkpoint : str or pathlib.Path, optional
+        The checkpoint .npz (:func:`aseleaf.checkpoint.save`); None for none.
+    checkpoint_interval : int, default 500
+        Steps between checkpoints.
+    checkpoint_seconds : float or None, default 300.0
+        Also a checkpoint once this many seconds have passed since the last.
+    meta : dict, optional
+        What must match on resume (optimizer, free period, calculator, user).
+    progress : bool or None, optional
+        Show progress: True, False, or None for a bar on a terminal and lines
+        every :data:`PROGRESS_SECONDS` otherwise.
+    handle_signals : bool, default True
+        Turn SIGINT/SIGTERM into a stop at the next step (:class:`StopRequest`).
+    maxstep : float, optional
+        The optimizer's step size, for the :class:`Guard`'s messages.
+    saved : dict, optional
+        A loaded checkpoint to continue from.
+    started : float, optional
+        The ``time.perf_counter()`` the wall time counts from.
     """
 
     def __init__(self, atoms: Atoms, target, opt, *, steps: int, trajectory=None,
@@ -247,10 +330,12 @@ class Run:
         return self
 
     def write_frame(self, step: int | None = None) -> None:
+        """Write a trajectory frame, its step (default the optimizer's) in ``atoms.info``."""
         self.atoms.info["step"] = self.last_frame = int(self.opt.nsteps if step is None else step)
         self.traj.write(self.atoms)
 
     def save_checkpoint(self, finished: bool = False) -> None:
+        """Save the checkpoint: state, optimizer, history; ``finished`` if the run has ended."""
         _checkpoint.save(self.checkpoint, step=self.opt.nsteps, positions=self.atoms.positions,
                          cell=self.atoms.cell.array, opt=self.opt, meta=self.meta,
                          orig_cell=getattr(self.target, "orig_cell", None),

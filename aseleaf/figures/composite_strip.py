@@ -17,6 +17,29 @@ from ..relax import relax
 
 
 def make(out: Path, quick: bool = False) -> dict:
+    """Relax the 3λ, 3L strip from its starts and draw the lowest (Fig. `composite_strip`).
+
+    The one-period strip (Fig. `strip_comparison`) is relaxed from the
+    analytic start, then the long strip from three short analytic waves (Eq.
+    `vectors`), one long Euler–Lagrange wave (Eq. `VAR4`, θf = 3π) and, unless
+    ``quick``, flat with noise; each run's trajectory is written, and the
+    lowest is rendered to composite_strip.png and .pdf.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The folder to write into (it must exist).
+    quick : bool, default False
+        fmax 1e-2 in at most 3,000 steps (else 1e-4 in 40,000), no flat start.
+
+    Returns
+    -------
+    dict
+        ``one_period`` (its relax result), ``three_times_one_period`` (𝒦a³),
+        ``euler_lagrange_long_wave``, ``paper`` (4.08 and 3 × 1.37), ``runs``
+        (each start's result and whether it is below three times one period),
+        ``lowest``, ``headline`` and ``files``.
+    """
     s3 = strips.PaperStrip(periods=3)
     fmax, steps = (1e-2, 3000) if quick else (1e-4, 40_000)
     one = strips.sheet()

@@ -21,12 +21,50 @@ LABEL = "edge"
 
 def curves(sqrt_g0s=SQRT_G0, lam: float = 1.0, n: int = 2000,
            periods: float = 3.0) -> list[tuple[float, np.ndarray, np.ndarray]]:
-    """(√g0, l^x, l^y) of :func:`aseleaf.analytic.edge_curve` for each √g0."""
+    """(√g0, l^x, l^y) of :func:`aseleaf.analytic.edge_curve` for each √g0 (Eq. `r`).
+
+    Parameters
+    ----------
+    sqrt_g0s : sequence of float, default :data:`SQRT_G0`
+        The edge stretches √g0 (> 1).
+    lam : float, default 1.0
+        The wavelength λ all curves share (R is chosen for each √g0).
+    n : int, default 2000
+        Points per curve.
+    periods : float, default 3.0
+        Waves drawn.
+
+    Returns
+    -------
+    list of tuple
+        (√g0, lx_n, ly_n) for each √g0: float and two arrays (n,), lengths in
+        the units of ``lam``.
+
+    Examples
+    --------
+    >>> [(g, lx.shape) for g, lx, ly in curves((2.0,), n=50)]
+    [(2.0, (50,))]
+    """
     return [(g, *analytic.edge_curve(g, lam=lam, n=n, periods=periods)) for g in sqrt_g0s]
 
 
 def make(out: Path, quick: bool = False) -> dict[str, Any]:
-    """Draw Fig. `edge` into ``out`` (edge.png, edge.pdf); ``quick`` uses fewer points."""
+    """Draw Fig. `edge` into ``out`` (edge.png, edge.pdf); ``quick`` uses fewer points.
+
+    Parameters
+    ----------
+    out : pathlib.Path or str
+        The folder to write into (it must exist).
+    quick : bool, default False
+        600 points a curve instead of 3,000.
+
+    Returns
+    -------
+    dict
+        ``figure``, ``wavelength``, ``periods``, ``curves`` (per √g0: R of
+        Eq. `wavelength`, the range of l^y and the end of l^x),
+        ``self_contact_sqrt_g0`` and ``files``.
+    """
     out = Path(out)
     lam = 1.0
     data = curves(lam=lam, n=600 if quick else 3000)

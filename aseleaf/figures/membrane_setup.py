@@ -73,7 +73,41 @@ STARTS = ("waves", "ramp")
 
 @dataclass(frozen=True)
 class Setup:
-    """Size and schedule of the run. ``scale`` multiplies the decay lengths 12 and 36."""
+    """Size and schedule of the run. ``scale`` multiplies the decay lengths 12 and 36.
+
+    Attributes
+    ----------
+    nx, ny : int
+        Columns and rows (600 × 60 in the paper; two layers).
+    scale : float
+        Factor ℓ of the decay lengths 12 and 36 (units of a).
+    stages : int
+        Ramp stages from flat to the paper's metric (the ramp start).
+    stage_steps, final_steps : int
+        Step budgets of each ramp stage and of the last stage.
+    traj_interval : int
+        Steps between trajectory frames.
+    fmax : float
+        The force target, 𝒦a².
+    optimizer : str
+        An optimizer name (:mod:`aseleaf.optimize`).
+    noise : float
+        The start's noise amplitude (a).
+    seed : int
+        The noise's seed.
+    start : {"waves", "ramp"}
+        The start (:data:`STARTS`).
+    waves : tuple of int
+        Waves per period of each term of :data:`TERMS`, for the waves start.
+    contact : dict or None
+        The resolved self-contact parameters, or None for Eq. `energy2` alone.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``start`` is not one of :data:`STARTS`, or ``waves`` is not one wave
+        number ≥ 1 per term.
+    """
 
     nx: int = 600
     ny: int = 60
@@ -125,6 +159,7 @@ class Setup:
 
     @property
     def sqrt_gxx_far(self) -> float:
+        """√g_xx at the far side, material y = :attr:`y_far`."""
         return float(sum(A * math.exp(-self.y_far / (ell * self.scale)) for A, ell in TERMS))
 
     @property
@@ -195,6 +230,28 @@ def run(out: Path, setup: Setup, progress: bool = False) -> tuple[Any, dict[str,
     so the optimizer keeps its state across a stop. ``state`` holds
     the steps, wall time (over every resumed part), one row per stage and the
     log (step, s, energy, fmax) every 10 steps.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The run folder: stage trajectories and checkpoints.
+    setup : Setup
+        Size, schedule and start.
+    progress : bool, default False
+        Show progress.
+
+    Returns
+    -------
+    atoms : ase.Atoms
+        The relaxed sheet.
+    state : dict
+        ``setup``, ``steps``, ``wall_s``, ``resumed``, ``history`` (one row per
+        stage), ``log``, ``done`` and ``converged``.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        When SIGINT/SIGTERM stopped the run (its checkpoint is saved).
     """
     from ..settings import RelaxSettings
     from ..stages import run_stages
@@ -232,6 +289,27 @@ def waves(atoms, rows: tuple[int, ...] | None = None, top: int = 3) -> list[dict
 
     For each row: material y, rms height, the ``top`` strongest Fourier modes and the
     power-weighted mean mode (larger = shorter waves).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An x-periodic aseleaf strip (:func:`aseleaf.mesh.height_modes`).
+    rows : tuple of int, optional
+        The mid-surface rows; default about ten, evenly spaced.
+    top : int, default 3
+        How many of the strongest modes to list.
+
+    Returns
+    -------
+    list of dict
+        Per row: ``row``, ``y`` (material, a), ``rms_height`` (a), ``modes``
+        (waves per period, strongest first) and ``mean_mode``.
+
+    Examples
+    --------
+    >>> import aseleaf
+    >>> waves(aseleaf.strip(12, 4, "1", period=12.0), rows=(0,))[0]["rms_height"]
+    0.0
     """
     Y_j, amp_jm = mesh.height_modes(atoms)
     z_ji = mesh.vertices(atoms)[:, 2].reshape(len(Y_j), -1)[:, :-1]
@@ -256,6 +334,22 @@ def draw(atoms, setup: Setup, out: Path, state: dict[str, Any]) -> list[Path]:
     material plane coloured by height, y = 0 (the stretched edge) on the left as
     in the paper's lower panel (axes not to scale: x spans 600 a, y 51 a).
     Below, right: height along material rows y ≈ 0, w/6, w/3, w/2 (w the width).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The relaxed sheet.
+    setup : Setup
+        Its setup (for the titles and the quick note).
+    out : pathlib.Path
+        The folder to write into.
+    state : dict
+        The run's state from :func:`run` (its ``log`` is the convergence plot).
+
+    Returns
+    -------
+    list of pathlib.Path
+        Membrane_setup.png, .pdf and Membrane_setup_convergence.png.
     """
     note = plots.quick_note(replace(setup, contact=None) != FULL, fmax(atoms.get_forces()),
                             state.get("converged", False), target=FULL.fmax)
@@ -320,6 +414,35 @@ def make(out: Path, quick: bool = False, setup: Setup | None = None,
     (its lobes overlap: 4,552 atoms at full size), which contact cannot undo
     where the mid-surfaces already cross; the ramp grows the lobes from flat,
     so with contact they never pass through each other.
+
+    Parameters
+    ----------
+    out : pathlib.Path or str
+        The folder to write into (created if missing); a run found there is
+        resumed.
+    quick : bool, default False
+        :data:`QUICK` instead of :data:`FULL` (when ``setup`` is not given).
+    setup : Setup, optional
+        The size and schedule, overriding ``quick``.
+    progress : bool, default False
+        Show progress.
+    contact : bool, dict or None, optional
+        The self-contact option (:func:`aseleaf.contact.resolve`).
+    start : {"waves", "ramp"}, optional
+        Replaces the setup's start.
+
+    Returns
+    -------
+    dict
+        The sizes, period, √g_xx at both sides, start, optimizer, steps,
+        energy (𝒦a³), fmax, wall time, the rows' :func:`waves`, the
+        :func:`aseleaf.mesh.contact_report` measures, ``headline`` and
+        ``files``.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``start`` or ``contact`` is not valid.
     """
     from ..contact import resolve
 

@@ -14,6 +14,27 @@ from .. import plots, starts, strips
 
 
 def make(out: Path, quick: bool = False) -> dict:
+    """Compare the analytic, Euler–Lagrange and relaxed strip (Fig. `strip_comparison`).
+
+    Relaxes the L/λ = 4/3 strip (:func:`aseleaf.strips.compare`), draws (a) the
+    three centre lines (Eq. `vectors`, Eq. `VAR4`, the direct minimisation of
+    Eq. `energy2`) and (b) the relaxed strip in 3-D, and writes
+    strip_comparison.traj, strip_comparison_a/_b .png and .pdf.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The folder to write into (it must exist).
+    quick : bool, default False
+        fmax 1e-2 in at most 2,000 steps (else 1e-4 in 20,000).
+
+    Returns
+    -------
+    dict
+        The energies of :func:`aseleaf.strips.compare` (𝒦a³), ``headline``,
+        ``files`` and ``centre_line_max_difference`` (a), the largest gap
+        between the relaxed and the Euler–Lagrange centre lines.
+    """
     traj = out / "strip_comparison.traj"
     res = strips.compare(fmax=1e-2 if quick else 1e-4, steps=2000 if quick else 20_000,
                          trajectory=traj)

@@ -28,6 +28,26 @@ def _scaled_energy(sol: elastica.Solution) -> float:
 
 
 def make(out: Path, quick: bool = False) -> dict:
+    """Draw the longer-period Euler–Lagrange solutions at √g0 = 4/3 (Fig. `strip_comparison2`).
+
+    Follows the branch of Eq. `VAR4` from θf = π by arclength continuation,
+    finds the θf where E·200/L equals the paper's 1.2075 𝒦a³ (brentq), and
+    draws the θf = π, matched and last solutions and E·200/L along the branch
+    (strip_comparison2.png, .pdf).
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The folder to write into (it must exist).
+    quick : bool, default False
+        The branch to θf = 1.6π (else 4π).
+
+    Returns
+    -------
+    dict
+        ``files``, ``theta_f_of_paper_value`` (and over π), the matched
+        solution and its total energy, and the ``branch`` (θf/π, E, E·200/L).
+    """
     sqrt_g0 = 4 / 3
     branch = list(elastica.continuation(sqrt_g0, (1.6 if quick else 4.0) * math.pi,
                                         method="arclength"))

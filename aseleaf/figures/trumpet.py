@@ -60,6 +60,36 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
     Returns the Atoms at the panel's state (the end of stage :data:`PANEL_STAGE`)
     and a summary; the deep stage's numbers are under ``"deep"``. ``contact``
     relaxes with the self-contact term of :mod:`aseleaf.contact`.
+
+    Parameters
+    ----------
+    name : str
+        The panel, "a" or "b" (a key of ``sizes["stages"]``).
+    nx, ny : int
+        Columns (around the cylinder) and rows.
+    k : float
+        The rate of the metric √g_xx = 1/(1 + k y) (:class:`aseleaf.metric.Inverse`).
+    out : pathlib.Path
+        The folder to write into.
+    sizes : dict
+        :data:`FULL` or :data:`QUICK`: the stages (optimizer, fmax, steps) and
+        how often the rim is measured (``every``).
+    layers : int, default 2
+        Layers of the sheet.
+    seed : int, default :data:`SEED`
+        The start's noise seed.
+    contact : dict, optional
+        The resolved self-contact parameters.
+
+    Returns
+    -------
+    panel : ase.Atoms
+        The sheet at the end of stage :data:`PANEL_STAGE`.
+    summary : dict
+        The rim's measures (R∞, the bound of Eq. `G-B6`, ripples, dominant
+        mode, amplitude, planarity, Gauss–Bonnet), onset, energy (𝒦a³),
+        steps, fmax, per-stage rows, the ``deep`` stage's numbers (λ_min of
+        the Hessian among them), the history and the contact report.
     """
     from ase.io import read
     from ase.io.trajectory import Trajectory
@@ -112,7 +142,24 @@ def run_panel(name: str, nx: int, ny: int, k: float, out: Path, sizes: dict[str,
 
 def draw(atoms: Atoms, summary: dict[str, Any], stem: Path, title: str) -> list[Path]:
     """A shaded 3-D view of the mid-surface in the axis frame coloured by height along the axis
-    (:func:`aseleaf.plots.render_sheet`), and the rim's height and radius against angle."""
+    (:func:`aseleaf.plots.render_sheet`), and the rim's height and radius against angle.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A relaxed cylinder.
+    summary : dict
+        The panel's summary from :func:`run_panel` (quoted beside the rim).
+    stem : pathlib.Path
+        The files' path without suffix.
+    title : str
+        The 3-D view's title.
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``stem`` with .png and .pdf.
+    """
     rim = rim_curve(atoms)
     height_i = (atoms.positions - rim.center_3) @ rim.axis_3
     vmin, vmax = np.percentile(mesh.vertex_values(atoms, height_i), [1, 99])
@@ -149,6 +196,27 @@ def make(out: Path, quick: bool = False, contact: bool | dict | None = None) -> 
     """Both panels of Fig. `trumpet` into ``out``: trajectories, pictures, meshes, summary.json.
 
     ``contact`` relaxes both with the self-contact term (:mod:`aseleaf.contact`).
+
+    Parameters
+    ----------
+    out : pathlib.Path or str
+        The folder to write into (created if missing); a stopped figure resumes.
+    quick : bool, default False
+        :data:`QUICK` sizes instead of :data:`FULL`.
+    contact : bool, dict or None, optional
+        The self-contact option (:func:`aseleaf.contact.resolve`).
+
+    Returns
+    -------
+    dict
+        ``quick``, ``contact``, the panels ``a`` and ``b`` (the summaries of
+        :func:`run_panel`, with their ``quick_note``), ``headline`` and
+        ``files``; also written to summary.json in ``out``.
+
+    Raises
+    ------
+    aseleaf.errors.InputError
+        If ``contact`` is not valid.
     """
     from ..contact import resolve
 

@@ -74,11 +74,8 @@ _CODE = re.compile(r"(``.+?``|:[\w:]+:`[^`]*`|`[^`]*`_?)")
 _DIRECTIVE = re.compile(r"^\s*\.\. [\w:-]+::")
 
 #: docstrings that need more than that, by object name: (old, new), until their modules are
-#: fixed (aseleaf/cli/__init__.py: the usage lines are a literal block without its "::")
-_PATCHES = {
-    "aseleaf.cli": [("each with ``add_arguments`` and ``run``.\n",
-                     "each with ``add_arguments`` and ``run``::\n")],
-}
+#: fixed (none now: aseleaf/cli/__init__.py's usage lines have their "Usage::")
+_PATCHES: dict[str, list[tuple[str, str]]] = {}
 
 
 def _escape_bars(line: str) -> str:

@@ -47,7 +47,8 @@ def run(args) -> int:
     Raises
     ------
     aseleaf.errors.InputError
-        If the database does not exist or a key or query is not valid.
+        If the database does not exist or cannot be reached, or a key or the
+        query is not valid.
     """
     from .. import plots
     from ..sweep import db as sweep_db

@@ -78,7 +78,8 @@ def far_pairs(model: Searched, pos_i3: np.ndarray, cellx_3: np.ndarray, cutoff: 
     cutoff : float
         The distance in space below which a pair is kept.
     exclusion : float
-        The rest distance D above which a pair is far; above ``cutoff``.
+        The rest distance D above which a pair is far (the blocks' rest
+        diameter is kept below (exclusion − cutoff)/2).
 
     Returns
     -------

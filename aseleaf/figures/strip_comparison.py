@@ -32,8 +32,8 @@ def make(out: Path, quick: bool = False) -> dict:
     -------
     dict
         The energies of :func:`aseleaf.strips.compare` (𝒦a³), ``headline``,
-        ``files`` and ``centre_line_max_difference`` (a), the largest gap
-        between the relaxed and the Euler–Lagrange centre lines.
+        ``files`` and ``centre_line_max_difference``, the largest gap (units
+        of a) between the relaxed and the Euler–Lagrange centre lines.
     """
     traj = out / "strip_comparison.traj"
     res = strips.compare(fmax=1e-2 if quick else 1e-4, steps=2000 if quick else 20_000,

@@ -276,8 +276,8 @@ def fill_positions(nx, ny, layers, y_kr, z_k, a, X):  # pragma: no cover - numba
     a : float
         The lattice spacing.
     X : numpy.ndarray
-        float (N, 3), N = nx·ny·layers, filled in place (lengths in a's units
-        times ``a``).
+        float (N, 3), N = nx·ny·layers, filled in place with the material
+        positions (absolute lengths: the unit-spacing grid times ``a``).
     """
     n = 0
     for k in range(layers):

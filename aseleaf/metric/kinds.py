@@ -110,6 +110,7 @@ class Metric:
         return gxx * dx**2 + 2.0 * gxy * dx * dy + gyy * dy**2 + dz**2
 
     def describe(self) -> str:
+        """The metric in one line, ``kind(key=value, ...)``, as error messages quote it."""
         args = ", ".join(f"{k}={v!r}" for k, v in self.todict().items() if k != "kind")
         return f"{self.kind}({args})"
 
@@ -144,6 +145,7 @@ class DiagonalMetric(Metric):
     """
 
     def sqrt_gxx(self, y: np.ndarray) -> np.ndarray:
+        """√g_xx at material rows y (an array of y's shape): the row's stretch along x."""
         raise NotImplementedError
 
     def dsqrt_gxx(self, y: np.ndarray) -> np.ndarray:

@@ -50,6 +50,12 @@ class Metric:
     Subclasses implement :meth:`tensor` and :meth:`todict` and set ``kind``,
     the name :func:`~aseleaf.metric.from_dict` knows them by.
 
+    Attributes
+    ----------
+    kind : str
+        The name :func:`~aseleaf.metric.from_dict` knows the subclass by
+        ("linear", "expression", ...); empty for the base class.
+
     Raises
     ------
     MetricError
@@ -104,6 +110,7 @@ class Metric:
         return gxx * dx**2 + 2.0 * gxy * dx * dy + gyy * dy**2 + dz**2
 
     def describe(self) -> str:
+        """The metric in one line, ``kind(key=value, ...)``, as error messages quote it."""
         args = ", ".join(f"{k}={v!r}" for k, v in self.todict().items() if k != "kind")
         return f"{self.kind}({args})"
 
@@ -138,6 +145,7 @@ class DiagonalMetric(Metric):
     """
 
     def sqrt_gxx(self, y: np.ndarray) -> np.ndarray:
+        """√g_xx at material rows y (an array of y's shape): the row's stretch along x."""
         raise NotImplementedError
 
     def dsqrt_gxx(self, y: np.ndarray) -> np.ndarray:
@@ -349,7 +357,7 @@ class Inverse(DiagonalMetric):
     ----------
     k : float
         The rate, a finite number. On a cylinder of radius R∞ with its rim at
-        y = 0 the bound of Eq. `G-B6` is R∞|k|: Fig. `trumpet` (a) has
+        y = 0 the bound of Eq. `G-B6` is :math:`R_\infty |k|`: Fig. `trumpet` (a) has
         k = 2π/300 (bound 1) and (b) k = 1/2 (bound 23.87), with R∞ = 300/2π.
 
     Raises

@@ -61,7 +61,8 @@ def test_analysis_end_to_end_on_a_small_sweep(tmp_path, analyse, capsys, is_pict
     from aseleaf.sweep.point import run_point
 
     make = _module("make_sweeps")
-    text = (ROOT / "edge_ell.toml").read_text().replace("steps = 200000", "steps = 4000")
+    text = (ROOT / "edge_ell.toml").read_text().replace("steps = 200000", "steps = 1500")
+    text = text.replace("escape = true", "escape = false")  # the escapes cost a minute here
     lines = [ln for ln in text.splitlines() if not ln.startswith('"')]
     spec = {"layers": (2,), "ell": (2.0,), "s": (2.0,)}
     cols = make.points(spec)

@@ -89,8 +89,8 @@ def test_connect_refuses_targets_it_cannot_use(tmp_path, name, make, expected):
 
 @pytest.mark.parametrize("error, expected", [
     (ImportError("No module named 'psycopg2'"),
-     "--db {t!r} needs ase-db-backends and psycopg2-binary (installed with aseleaf): No module "
-     "named 'psycopg2'"),
+     "--db {t!r} needs ase.db's PostgreSQL backend: pip install 'aseleaf[postgres]' "
+     "(ase-db-backends, psycopg2-binary); No module named 'psycopg2'"),
     (RuntimeError("connection to server at \"h\" (1.2.3.4), port 5432 failed:\n\tConnection "
                   "refused\n"),
      "cannot reach the PostgreSQL database {t!r}: connection to server at \"h\" (1.2.3.4), "

@@ -42,7 +42,31 @@ def _check_layers(layers) -> int:
 
 
 def moduli_ratio(layers: int, a: float = 1.0) -> float:
-    """D/Y of ``layers`` layers (the formula of the module docstring), in units of a²."""
+    """D/Y of ``layers`` layers (the formula of the module docstring), in units of a².
+
+    Parameters
+    ----------
+    layers : int
+        Number of layers L, a whole number ≥ 2.
+    a : float, optional
+        Lattice spacing (default 1).
+
+    Returns
+    -------
+    float
+        The ratio D/Y of bending to stretching modulus, in a² (a² times the value for a = 1).
+
+    Raises
+    ------
+    InputError
+        If ``layers`` is not a whole number ≥ 2.
+
+    Examples
+    --------
+    >>> from aseleaf.plate import moduli_ratio
+    >>> round(moduli_ratio(2), 4)
+    0.1579
+    """
     n = _check_layers(layers)
     z_k = (np.arange(n) - 0.5 * (n - 1)) * LAYER_GAP * a
     zbar_k = 0.5 * (z_k[1:] + z_k[:-1])
@@ -53,13 +77,55 @@ def thickness(layers: int, a: float = 1.0) -> float:
     """Thickness t of ``layers`` layers: t² ∝ D/Y, t(2) = √(2/3)·a (module docstring).
 
     t(2, 3, 4, 6) = 0.8165, 1.3400, 1.8418, 2.8269 a.
+
+    Parameters
+    ----------
+    layers : int
+        Number of layers L, a whole number ≥ 2.
+    a : float, optional
+        Lattice spacing (default 1).
+
+    Returns
+    -------
+    float
+        The thickness t, in the units of ``a``.
+
+    Raises
+    ------
+    InputError
+        If ``layers`` is not a whole number ≥ 2.
+
+    Examples
+    --------
+    >>> from aseleaf.plate import thickness
+    >>> round(thickness(3), 4)
+    1.34
     """
     return LAYER_GAP * a * math.sqrt(moduli_ratio(layers, a) / moduli_ratio(2, a))
 
 
 def bond_terms(atoms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q_b, i_b, j_b): |u_b|² − r_b² of every bond of a LeafCalculator sheet, in the
-    lattice's bond order, with the bond's atoms."""
+    lattice's bond order, with the bond's atoms.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet with a :class:`~aseleaf.calculator.LeafCalculator` attached; its current
+        positions are used (periodic bonds shifted by the first cell vector).
+
+    Returns
+    -------
+    q_b : numpy.ndarray
+        Shape (B,): |u_b|² − r_b² of each of the B bonds, in a².
+    i_b, j_b : numpy.ndarray
+        Shape (B,): the indices of each bond's two atoms.
+
+    Raises
+    ------
+    InputError
+        If ``atoms`` has no LeafCalculator attached.
+    """
     from .calculator import LeafCalculator
 
     calc = getattr(atoms, "calc", None)
@@ -78,6 +144,23 @@ def energy_split(atoms) -> dict[str, float]:
     ``stretching`` (mid-surface), ``bending``, ``remainder`` (in-plane, beyond
     linear through the thickness; 0 for two layers), ``interlayer``; their sum
     is ``total``, the energy without self-contact.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A sheet with a :class:`~aseleaf.calculator.LeafCalculator` attached (its ``K``,
+        ``sheet.a`` and ``sheet.layers`` parameters are used).
+
+    Returns
+    -------
+    dict of str to float
+        Keys ``stretching``, ``bending``, ``remainder``, ``interlayer`` and ``total``,
+        each an energy in 𝒦a³.
+
+    Raises
+    ------
+    InputError
+        If ``atoms`` has no LeafCalculator attached.
     """
     q_b, i_b, j_b = bond_terms(atoms)
     p = atoms.calc.parameters

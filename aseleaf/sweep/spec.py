@@ -39,7 +39,17 @@ SWEEP_KEYS = ("name", "grid", "zip", "stability")
 
 @dataclass(frozen=True)
 class Point:
-    """One run of a sweep: its index, the swept values (dotted keys) and its config."""
+    """One run of a sweep: its index, the swept values (dotted keys) and its config.
+
+    Parameters
+    ----------
+    index : int
+        Position of the point in the sweep, from 0 (grid first key slowest, then zip).
+    values : dict of str to Any
+        The swept values of this point, by dotted key (``"metric.R"``).
+    config : RunConfig
+        The point's validated config: the base config with ``values`` set.
+    """
 
     index: int
     values: dict[str, Any]
@@ -55,7 +65,20 @@ class Point:
 
 @dataclass(frozen=True)
 class Sweep:
-    """A validated sweep: its name, the swept dotted keys and every point."""
+    """A validated sweep: its name, the swept dotted keys and every point.
+
+    Parameters
+    ----------
+    name : str
+        The sweep's name (``sweep.name``, by default the file's stem).
+    keys : tuple of str
+        The swept dotted keys, in the order of each point's ``values``.
+    points : tuple of Point
+        Every point, in index order.
+    stability : bool, optional
+        Record the lowest eigenvalue of the Hessian of each point's end state
+        (``sweep.stability``; default False).
+    """
 
     name: str
     keys: tuple[str, ...]
@@ -70,6 +93,23 @@ def point_hash(config: RunConfig | dict[str, Any]) -> str:
     The first 16 that do not read as a number (ase.db refuses a string such as
     "399017443e781084", which float() reads): one config in a thousand or so
     skips to the next 16.
+
+    Parameters
+    ----------
+    config : RunConfig or dict
+        A validated config (hashed as :meth:`RunConfig.todict`), or its dict.
+
+    Returns
+    -------
+    str
+        16 characters: hex digits, or ``"h"`` and 15 hex digits if no 16 of the digest
+        avoid reading as a number.
+
+    Examples
+    --------
+    >>> from aseleaf.sweep.spec import point_hash
+    >>> point_hash({"a": 1})
+    '015abd7f5cc57a2d'
     """
     d = config.todict() if isinstance(config, RunConfig) else config
     text = json.dumps(d, sort_keys=True, separators=(",", ":"), default=str)
@@ -89,12 +129,49 @@ def _reads_as_number(text: str) -> bool:
 
 
 def column(dotted: str) -> str:
-    """The ase.db key of a swept dotted key: ``metric.R`` -> ``metric_R``."""
+    """The ase.db key of a swept dotted key: ``metric.R`` -> ``metric_R``.
+
+    Parameters
+    ----------
+    dotted : str
+        A dotted config key, ``section.key``.
+
+    Returns
+    -------
+    str
+        The key with each ``.`` replaced by ``_``.
+
+    Examples
+    --------
+    >>> from aseleaf.sweep.spec import column
+    >>> column("metric.R")
+    'metric_R'
+    """
     return dotted.replace(".", "_")
 
 
 def load_sweep(path: str | Path, force: bool = False) -> Sweep:
-    """Read a sweep file and validate every point (see the module docstring)."""
+    """Read a sweep file and validate every point (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The sweep file (TOML). Relative paths inside it are taken from its folder; its
+        stem is the sweep's name unless ``sweep.name`` is given.
+    force : bool, optional
+        Accept points whose memory estimate exceeds the memory available here.
+
+    Returns
+    -------
+    Sweep
+        The validated sweep.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or parsed, or if any point is invalid (one error
+        naming every bad point).
+    """
     path = Path(path)
     return parse_sweep(read_toml(path, "sweep"), base=path.parent, name=path.stem, force=force)
 
@@ -103,7 +180,29 @@ def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "swe
                 force: bool = False) -> Sweep:
     """A :class:`Sweep` from a parsed sweep file; one :class:`InputError` naming every bad
     point. A point whose memory estimate exceeds the memory available here is bad unless
-    ``force`` (:func:`aseleaf.memory.check`, done before its sheet is checked)."""
+    ``force`` (:func:`aseleaf.memory.check`, done before its sheet is checked).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed sweep file: the config tables and a ``sweep`` table.
+    base : pathlib.Path or None, optional
+        Folder that relative paths of the config (e.g. ``relax.initial``) are taken from.
+    name : str, optional
+        The sweep's name when ``sweep.name`` is not given (default ``"sweep"``).
+    force : bool, optional
+        Accept points whose memory estimate exceeds the memory available here.
+
+    Returns
+    -------
+    Sweep
+        The validated sweep.
+
+    Raises
+    ------
+    InputError
+        If the ``sweep`` table is missing or malformed, or if any point is invalid.
+    """
     data = dict(data)
     table = data.pop("sweep", None)
     if not isinstance(table, dict):
@@ -137,7 +236,37 @@ def parse_sweep(data: dict[str, Any], base: Path | None = None, name: str = "swe
 
 
 def expand(grid: Any, zipped: Any) -> list[dict[str, Any]]:
-    """The swept values of every point: grid (product, first key slowest) × zip (paired)."""
+    """The swept values of every point: grid (product, first key slowest) × zip (paired).
+
+    Parameters
+    ----------
+    grid : dict of str to list
+        ``sweep.grid``: dotted keys to the lists whose Cartesian product is swept.
+    zipped : dict of str to list
+        ``sweep.zip``: dotted keys to lists of equal length, swept together.
+
+    Returns
+    -------
+    list of dict
+        One dict of dotted key to value per point, for each grid combination every
+        zip entry in turn.
+
+    Raises
+    ------
+    InputError
+        If a table is not a dict of dotted ``section.key`` to non-empty lists, a key is
+        in both, both are empty, or the zip lists differ in length.
+
+    Examples
+    --------
+    >>> from aseleaf.sweep.spec import expand
+    >>> expand({"metric.k": [0.05, 0.2]}, {"sheet.nx": [48, 96], "sheet.period": [40.0, 80.0]})
+    ... # doctest: +NORMALIZE_WHITESPACE
+    [{'metric.k': 0.05, 'sheet.nx': 48, 'sheet.period': 40.0},
+     {'metric.k': 0.05, 'sheet.nx': 96, 'sheet.period': 80.0},
+     {'metric.k': 0.2, 'sheet.nx': 48, 'sheet.period': 40.0},
+     {'metric.k': 0.2, 'sheet.nx': 96, 'sheet.period': 80.0}]
+    """
     for what, table in (("grid", grid), ("zip", zipped)):
         if not isinstance(table, dict):
             raise InputError(f"sweep.{what} should be a table of dotted keys to lists, got "

@@ -84,7 +84,27 @@ _TYPES = {
 
 @dataclass
 class RunConfig:
-    """A validated configuration: sheet and relax options with defaults filled in."""
+    """A validated configuration: sheet and relax options with defaults filled in.
+
+    Parameters
+    ----------
+    sheet : dict
+        [sheet], defaults filled in: the :class:`~aseleaf.lattice.SheetSpec` fields and
+        ``K`` (𝒦).
+    metric : dict
+        [metric], validated and in the canonical form of
+        :func:`aseleaf.metric.from_dict` (a ``file`` made absolute).
+    relax : dict
+        [relax], defaults filled in (a relative ``initial`` trajectory made absolute).
+    start : dict, optional
+        [start]: options of the ``relax.initial`` start.
+    source : dict, optional
+        The config as written, for summary.json.
+    contact : dict of str to float or None, optional
+        [contact], resolved; None: no self-contact.
+    stages : list of dict, optional
+        The [[stage]] tables, each with every key of STAGE_KEYS but name filled in.
+    """
 
     sheet: dict[str, Any]
     metric: dict[str, Any]
@@ -124,12 +144,49 @@ class RunConfig:
 
 
 def load_config(path: str | Path, files: bool = True) -> RunConfig:
-    """Read and validate a TOML config file (``files``: as :func:`parse_config`)."""
+    """Read and validate a TOML config file (``files``: as :func:`parse_config`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The config file; relative paths inside it are taken from its folder.
+    files : bool, optional
+        Check that a ``relax.initial`` trajectory is an aseleaf trajectory of the sheet's
+        atom count (default True).
+
+    Returns
+    -------
+    RunConfig
+        The validated config.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not TOML, or the config has problems (all listed).
+    """
     return parse_config(read_toml(path), base=Path(path).parent, files=files)
 
 
 def read_toml(path: str | Path, what: str = "config") -> dict[str, Any]:
-    """The tables of a TOML file; an :class:`InputError` naming the ``what`` file otherwise."""
+    """The tables of a TOML file; an :class:`InputError` naming the ``what`` file otherwise.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+    what : str, optional
+        What the file is, for the error message (default ``"config"``).
+
+    Returns
+    -------
+    dict
+        The parsed TOML, tables as dicts.
+
+    Raises
+    ------
+    InputError
+        If the file does not exist, cannot be read as text, or is not valid TOML.
+    """
     path = Path(path)
     try:
         text = path.read_text()
@@ -149,7 +206,28 @@ def parse_config(data: dict[str, Any], base: Path | None = None, files: bool = T
 
     A relative ``relax.initial`` trajectory is taken from ``base``; with ``files`` it must
     be an aseleaf trajectory of the sheet's atom count (a resumed run does not read it).
-    Whether the metric is positive definite on the sheet is :func:`sheet_problems`."""
+    Whether the metric is positive definite on the sheet is :func:`sheet_problems`.
+
+    Parameters
+    ----------
+    data : dict
+        The config's tables: [sheet], [metric], [relax], [start], [contact], [[stage]].
+    base : pathlib.Path or None, optional
+        Folder that a relative ``relax.initial`` or ``metric.file`` is taken from.
+    files : bool, optional
+        Read a ``relax.initial`` trajectory to check it (default True).
+
+    Returns
+    -------
+    RunConfig
+        The validated config, defaults filled in.
+
+    Raises
+    ------
+    InputError
+        Listing every problem found: unknown sections or keys, wrong types, an invalid
+        sheet, metric, relax options, start, stages or contact.
+    """
     errors: list[str] = []
     for section in sorted(set(data) - {"sheet", "metric", "relax", "start", "contact",
                                        "stage"}):
@@ -217,7 +295,18 @@ def parse_config(data: dict[str, Any], base: Path | None = None, files: bool = T
 
 def sheet_problems(config: RunConfig) -> list[str]:
     """What building ``config``'s sheet would refuse: the metric not finite and positive
-    definite at an atom or bond midpoint (the check of :meth:`RunConfig.build`, done alone)."""
+    definite at an atom or bond midpoint (the check of :meth:`RunConfig.build`, done alone).
+
+    Parameters
+    ----------
+    config : RunConfig
+        A validated config.
+
+    Returns
+    -------
+    list of str
+        The problems, each ``"metric: ..."``; empty when the sheet can be built.
+    """
     from .lattice import SheetSpec, build_lattice
 
     try:

@@ -36,7 +36,19 @@ MIN_ROWS = 3
 @dataclass(frozen=True)
 class Generation:
     """Rows ``first``..``last`` (material y from ``y0`` to ``y1``) with ``m`` waves a period;
-    ``amplitude`` the largest |d̂_m| among them (units of a)."""
+    ``amplitude`` the largest |d̂_m| among them (units of a).
+
+    Parameters
+    ----------
+    m : int
+        The dominant mode of the rows: waves a period (0: flat).
+    first, last : int
+        The first and last mid-surface row of the generation (row 0 the edge), inclusive.
+    y0, y1 : float
+        The material y of rows ``first`` and ``last``, in a.
+    amplitude : float
+        The largest dominant amplitude |d̂_m| among the rows, in a.
+    """
 
     m: int
     first: int
@@ -62,6 +74,24 @@ def row_spectrum(atoms) -> tuple[np.ndarray, np.ndarray]:
     """(y_j, amplitude_jm): |d̂_jm| of each mid-surface row, m = 0 .. nx/2 (module docstring).
 
     A row laid on y = A cos(2πm x/λ), z = 0 or on z = A cos(2πm x/λ) gives A at m.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An x-periodic strip (:func:`aseleaf.strip` with a period) with a
+        :class:`~aseleaf.calculator.LeafCalculator` attached.
+
+    Returns
+    -------
+    y_j : numpy.ndarray
+        Shape (ny,): material y of each mid-surface row, in a (row 0 the edge).
+    amplitude_jm : numpy.ndarray
+        Shape (ny, nx//2 + 1): |d̂_jm| of row j at m waves a period, in a.
+
+    Raises
+    ------
+    InputError
+        If the sheet is not an x-periodic strip.
     """
     y_j, pos_ji3 = _rows(atoms)
     d_ji2 = pos_ji3[:, :, 1:] - pos_ji3[:, :, 1:].mean(axis=1, keepdims=True)
@@ -72,7 +102,28 @@ def row_spectrum(atoms) -> tuple[np.ndarray, np.ndarray]:
 
 def dominant_modes(atoms, floor: float = FLOOR) -> dict[str, np.ndarray]:
     """Per row: ``y`` (material), ``m`` (dominant mode of the slope, 0 if flat),
-    ``amplitude`` (its |d̂|)."""
+    ``amplitude`` (its |d̂|).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An x-periodic strip (:func:`aseleaf.strip` with a period) with a
+        :class:`~aseleaf.calculator.LeafCalculator` attached.
+    floor : float, optional
+        Amplitude, in units of a, below which a row counts as flat (default ``FLOOR``).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``y`` (shape (ny,), material y in a), ``m`` (shape (ny,), int: the m ≥ 1 of the
+        largest m·|d̂_jm|, or 0 where its |d̂_jm| < ``floor``·a) and ``amplitude``
+        (shape (ny,), that mode's |d̂_jm| in a).
+
+    Raises
+    ------
+    InputError
+        If the sheet is not an x-periodic strip.
+    """
     y_j, amp_jm = row_spectrum(atoms)
     a = float(atoms.calc.parameters["sheet"].get("a", 1.0))
     m_m = np.arange(amp_jm.shape[1])
@@ -82,7 +133,30 @@ def dominant_modes(atoms, floor: float = FLOOR) -> dict[str, np.ndarray]:
 
 
 def generations(atoms, floor: float = FLOOR, min_rows: int = MIN_ROWS) -> list[Generation]:
-    """The generations from the edge (row 0) inwards, flat runs (m = 0) included."""
+    """The generations from the edge (row 0) inwards, flat runs (m = 0) included.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An x-periodic strip (:func:`aseleaf.strip` with a period) with a
+        :class:`~aseleaf.calculator.LeafCalculator` attached.
+    floor : float, optional
+        Amplitude, in units of a, below which a row counts as flat (default ``FLOOR``).
+    min_rows : int, optional
+        The fewest rows a generation spans; shorter runs join the one before them
+        (default ``MIN_ROWS``).
+
+    Returns
+    -------
+    list of Generation
+        The runs of rows with one dominant mode, from the edge inwards; together they
+        cover every row.
+
+    Raises
+    ------
+    InputError
+        If the sheet is not an x-periodic strip, or ``min_rows`` is not a whole number ≥ 1.
+    """
     if not (isinstance(min_rows, int) and min_rows >= 1):
         raise InputError(f"min_rows must be a whole number ≥ 1, got {min_rows!r}")
     rows = dominant_modes(atoms, floor)
@@ -112,6 +186,29 @@ def edge_waves(atoms, floor: float = FLOOR, min_rows: int = MIN_ROWS) -> dict[st
     (the m of each generation from the edge), ``n_generations`` (those with
     m > 0), ``transitions`` (the material y at which each generation after the
     first begins) and ``generation_table`` (:class:`Generation` fields).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        An x-periodic strip (:func:`aseleaf.strip` with a period) with a
+        :class:`~aseleaf.calculator.LeafCalculator` attached.
+    floor : float, optional
+        Amplitude, in units of a, below which a row counts as flat (default ``FLOOR``).
+    min_rows : int, optional
+        The fewest rows a generation spans; shorter runs join the one before them
+        (default ``MIN_ROWS``).
+
+    Returns
+    -------
+    dict of str to Any
+        The keys above: ``edge_mode`` (int), ``edge_wavelength`` (float or None),
+        ``edge_amplitude`` (float), ``generations`` (list of int), ``n_generations``
+        (int), ``transitions`` (list of float) and ``generation_table`` (list of dict).
+
+    Raises
+    ------
+    InputError
+        If the sheet is not an x-periodic strip, or ``min_rows`` is not a whole number ≥ 1.
     """
     gens = generations(atoms, floor, min_rows)
     y_j, pos_ji3 = _rows(atoms)

@@ -126,6 +126,32 @@ def compact_weights(sy_kk, yy_kk, sg_k, yg_k) -> tuple[np.ndarray, np.ndarray, f
     H = γ I + [S γY] [[R⁻ᵀ(D + γ YᵀY)R⁻¹, −R⁻ᵀ], [−R⁻¹, 0]] [Sᵀ; γ Yᵀ].
     The same H as the two-loop recursion, from 2m dot products and one
     combination of the rows instead of 4m passes over them.
+
+    Parameters
+    ----------
+    sy_kk : numpy.ndarray
+        Shape (k, k): SᵀY, entry (i, j) = s_i·y_j, of the k stored pairs, oldest to newest.
+    yy_kk : numpy.ndarray
+        Shape (k, k): YᵀY.
+    sg_k : numpy.ndarray
+        Shape (k,): Sᵀg, s_i·g with the gradient g.
+    yg_k : numpy.ndarray
+        Shape (k,): Yᵀg.
+
+    Returns
+    -------
+    tuple of (numpy.ndarray, numpy.ndarray, float) or None
+        ``(ws, wy, γ)``, ws and wy of shape (k,); None when a diagonal s_i·y_i or the
+        newest y·y is not positive (curvature lost to rounding: the caller restarts).
+
+    Examples
+    --------
+    One pair, s = (1, 0), y = (2, 0), at g = y: −H g = −s, the secant condition.
+
+    >>> import numpy as np
+    >>> from aseleaf.optimize.lbfgs import compact_weights
+    >>> compact_weights(np.array([[2.0]]), np.array([[4.0]]), np.array([2.0]), np.array([4.0]))
+    (array([-1.]), array([0.5]), 0.5)
     """
     from scipy.linalg import solve_triangular
 

@@ -21,7 +21,21 @@ BFGS_MAX_ATOMS = 3000
 
 @dataclass(frozen=True)
 class OptimizerEntry:
-    """An optimizer class by module path, with the keywords :func:`make_optimizer` adds."""
+    """An optimizer class by module path, with the keywords :func:`make_optimizer` adds.
+
+    Parameters
+    ----------
+    module : str
+        The module that defines the class, imported only when it is used.
+    cls : str
+        The class's name in ``module``.
+    max_atoms : int or None, optional
+        The most atoms it may relax (None: no limit).
+    variable_cell_keyword : str or None, optional
+        Keyword that takes ``free_period`` (PreconLBFGS must be told of a variable cell).
+    kwargs : dict, optional
+        Further keywords passed to the class.
+    """
 
     module: str
     cls: str
@@ -51,7 +65,28 @@ OPTIMIZERS: dict[str, OptimizerEntry] = {
 
 
 def check(name: Any, n_atoms: int | None = None) -> list[str]:
-    """Why optimizer ``name`` cannot relax ``n_atoms`` atoms (empty when it can)."""
+    """Why optimizer ``name`` cannot relax ``n_atoms`` atoms (empty when it can).
+
+    Parameters
+    ----------
+    name : Any
+        The optimizer's name, a key of :data:`OPTIMIZERS` (anything else is a problem).
+    n_atoms : int or None, optional
+        The number of atoms to relax; None skips the size limit.
+
+    Returns
+    -------
+    list of str
+        At most one problem: an unknown name, or too many atoms for the optimizer.
+
+    Examples
+    --------
+    >>> from aseleaf.optimize.registry import check
+    >>> check("FIRE", 10**6)
+    []
+    >>> check("BFGS", 4000)[0][:40]
+    'BFGS stores a dense 12000×12000 Hessian '
+    """
     if not isinstance(name, str) or name not in OPTIMIZERS:
         return [f"unknown optimizer {name!r}; valid optimizers are {', '.join(OPTIMIZERS)}"]
     limit = OPTIMIZERS[name].max_atoms
@@ -65,7 +100,33 @@ def check(name: Any, n_atoms: int | None = None) -> list[str]:
 
 def make_optimizer(name: str, target, n_atoms: int, free_period: bool = False,
                    logfile: str | None = None, maxstep: float | None = None):
-    """The ASE optimizer ``name`` on ``target`` (Atoms or a cell filter)."""
+    """The ASE optimizer ``name`` on ``target`` (Atoms or a cell filter).
+
+    Parameters
+    ----------
+    name : str
+        The optimizer's name, a key of :data:`OPTIMIZERS`.
+    target : ase.Atoms or ase.filters.Filter
+        What to relax: the sheet, or a cell filter of it (``free_period``).
+    n_atoms : int
+        The number of atoms, checked against the optimizer's limit.
+    free_period : bool, optional
+        Whether the cell varies; passed to optimizers with a ``variable_cell_keyword``.
+    logfile : str or None, optional
+        ASE's log file (``"-"``: standard output; None: no log).
+    maxstep : float or None, optional
+        The largest step, in a; None keeps the optimizer's default.
+
+    Returns
+    -------
+    ase.optimize.optimize.Optimizer
+        The optimizer, not yet run.
+
+    Raises
+    ------
+    InputError
+        If :func:`check` finds a problem.
+    """
     bad = check(name, n_atoms)
     if bad:
         raise InputError(bad[0])

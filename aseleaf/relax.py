@@ -55,17 +55,47 @@ def __getattr__(name: str):
 
 @dataclass
 class RelaxResult:
-    """What a relaxation reached. ``energy`` in 𝒦a³; ``fmax`` the largest atomic force.
+    """What a relaxation reached.
 
-    ``history`` holds rows (step, energy, fmax) every
-    :data:`aseleaf.run.HISTORY_EVERY` steps and at the last. ``wall_s`` is
-    this call's wall time, from the optimizer's set-up to the end of its loop
-    (the start shape or checkpoint read before it is not counted, nor the first
-    run's compilation of the kernels: :func:`aseleaf.warmup.compile_kernels`);
-    ``wall_s_total`` is ``wall_s`` plus the ``wall_s`` of every earlier part
-    of the run that this one resumed, so it equals ``wall_s`` on a fresh run
-    and is never smaller. With ``escape``, both include the stability checks
-    and the runs after each escape.
+    Parameters
+    ----------
+    energy : float
+        The final energy, in 𝒦a³.
+    fmax : float
+        The largest atomic force at the end, in 𝒦a².
+    steps : int
+        Optimizer steps taken.
+    converged : bool
+        Whether ``fmax`` fell to the requested tolerance.
+    wall_s : float
+        This call's wall time in s, from the optimizer's set-up to the end of its loop
+        (the start shape or checkpoint read before it is not counted, nor the first
+        run's compilation of the kernels: :func:`aseleaf.warmup.compile_kernels`).
+        With ``escape``, it includes the stability checks and the runs after each
+        escape.
+    period : float or None
+        The strip's period at the end, in a (None: not x-periodic).
+    n_atoms, n_bonds : int
+        The sheet's atoms and bonds.
+    optimizer : str
+        The optimizer's name.
+    initial : str
+        The label of the starting shape (:func:`initial_positions`).
+    interrupted : bool, optional
+        Whether SIGINT or SIGTERM stopped the run early.
+    atoms : ase.Atoms or None, optional
+        The relaxed sheet.
+    history : list of list of float, optional
+        Rows (step, energy, fmax) every :data:`aseleaf.run.HISTORY_EVERY` steps and at
+        the last.
+    wall_s_total : float, optional
+        ``wall_s`` plus the ``wall_s`` of every earlier part of the run that this one
+        resumed, so it equals ``wall_s`` on a fresh run and is never smaller (with
+        ``escape``, it too includes the stability checks and later runs).
+    lambda_min : float or None, optional
+        With ``escape``: the lowest non-rigid eigenvalue of the Hessian at the end (𝒦/a).
+    escapes : int, optional
+        With ``escape``: how many saddles were stepped off on the way.
     """
 
     energy: float
@@ -103,6 +133,33 @@ def initial_positions(atoms: Atoms, initial: str | Atoms | Path, seed: int | Non
     (``"flat"``, ``"analytic"``, ``"taper"``, ``"waves"``: ``seed``, ``noise``
     and ``options`` are its options), an Atoms, or a trajectory path (its
     last frame).
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        The sheet the shape is for.
+    initial : str or ase.Atoms or pathlib.Path
+        The starting shape, as above.
+    seed : int or None, optional
+        Random seed of a start's noise.
+    noise : float, optional
+        Amplitude of a start's random displacements, in a.
+    options : dict or None, optional
+        Further options of the start.
+
+    Returns
+    -------
+    positions : numpy.ndarray
+        Shape (N, 3): atom positions, in a.
+    cell : numpy.ndarray
+        Shape (3, 3): the cell (that of ``atoms``, or of a given Atoms or trajectory).
+    label : str
+        ``"current"``, the start's name, or ``"given"`` for an Atoms or trajectory.
+
+    Raises
+    ------
+    InputError
+        If ``initial`` is none of these, or a given shape has a different atom count.
     """
     cell = atoms.cell.array.copy()
     if isinstance(initial, str) and initial == "current":

@@ -86,7 +86,32 @@ def names() -> tuple[str, ...]:
 
 
 def resolve(settings: RelaxSettings | None, **given: Any) -> RelaxSettings:
-    """``settings`` (default: RelaxSettings()) with the keywords not left at :data:`SETTING`."""
+    """``settings`` (default: RelaxSettings()) with the keywords not left at :data:`SETTING`.
+
+    Parameters
+    ----------
+    settings : RelaxSettings or None
+        The base settings; None: ``RelaxSettings()``, the defaults.
+    **given
+        Fields of :class:`RelaxSettings`; those equal to :data:`SETTING` (not given) are
+        left as in ``settings``.
+
+    Returns
+    -------
+    RelaxSettings
+        A copy of the base settings with the given fields replaced.
+
+    Raises
+    ------
+    InputError
+        If ``settings`` is not a RelaxSettings, or a keyword is not one of its fields.
+
+    Examples
+    --------
+    >>> from aseleaf.settings import SETTING, resolve
+    >>> resolve(None, fmax=0.01, steps=SETTING).fmax
+    0.01
+    """
     base = RelaxSettings() if settings is None else settings
     if not isinstance(base, RelaxSettings):
         raise InputError(f"settings must be a RelaxSettings, got {settings!r}")

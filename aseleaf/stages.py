@@ -27,7 +27,20 @@ __all__ = ["StagedRun", "run_stages", "stage_paths", "without_steps"]
 @dataclass
 class StagedRun:
     """What :func:`run_stages` did: one record and one :class:`~aseleaf.relax.RelaxResult` a
-    stage run, and each stage's (trajectory, first step counted from the start of stage 0)."""
+    stage run, and each stage's (trajectory, first step counted from the start of stage 0).
+
+    Parameters
+    ----------
+    stages : list of dict
+        One record a stage run: ``stage`` (k), ``name``, ``target_fmax``, the fields of
+        :meth:`RelaxResult.todict`, ``stage_steps`` (this stage's steps) and ``steps``
+        (the steps of stages 0..k together).
+    results : list of RelaxResult
+        One a stage run, in order.
+    frames : list of tuple of (pathlib.Path, int)
+        For each stage run, its trajectory and its first step counted from the start of
+        stage 0.
+    """
 
     stages: list[dict[str, Any]]
     results: list[Any]
@@ -49,7 +62,27 @@ class StagedRun:
 
 
 def stage_paths(folder: str | Path, k: int) -> tuple[Path, Path]:
-    """(trajectory, checkpoint) of a config's stage ``k`` in ``folder``."""
+    """(trajectory, checkpoint) of a config's stage ``k`` in ``folder``.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        The run's folder.
+    k : int
+        The stage: 0 the [relax] stage, k ≥ 1 the k-th [[stage]].
+
+    Returns
+    -------
+    tuple of (pathlib.Path, pathlib.Path)
+        ``leaf.traj`` and ``checkpoint.npz`` for stage 0, ``leaf.stage{k}.traj`` and
+        ``checkpoint.stage{k}.npz`` after it.
+
+    Examples
+    --------
+    >>> from aseleaf.stages import stage_paths
+    >>> [p.name for p in stage_paths("run", 2)]
+    ['leaf.stage2.traj', 'checkpoint.stage2.npz']
+    """
     folder = Path(folder)
     if k == 0:
         return folder / "leaf.traj", folder / "checkpoint.npz"
@@ -57,7 +90,24 @@ def stage_paths(folder: str | Path, k: int) -> tuple[Path, Path]:
 
 
 def without_steps(config: dict[str, Any]) -> dict[str, Any]:
-    """A config's dict without relax.steps, the one key a resumed run may change."""
+    """A config's dict without relax.steps, the one key a resumed run may change.
+
+    Parameters
+    ----------
+    config : dict
+        A config as a dict (:meth:`RunConfig.todict`), with a ``relax`` table.
+
+    Returns
+    -------
+    dict
+        A shallow copy with ``relax`` copied without ``steps``; ``config`` is unchanged.
+
+    Examples
+    --------
+    >>> from aseleaf.stages import without_steps
+    >>> without_steps({"relax": {"steps": 10, "fmax": 0.001}})
+    {'relax': {'fmax': 0.001}}
+    """
     return {**config, "relax": {k: v for k, v in config["relax"].items() if k != "steps"}}
 
 

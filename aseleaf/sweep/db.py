@@ -36,14 +36,50 @@ POSTGRES = ("postgresql://", "postgres://")
 
 
 def is_postgres(target: str) -> bool:
+    """Whether ``target`` names a PostgreSQL database rather than a SQLite file.
+
+    Parameters
+    ----------
+    target : str
+        A ``--db`` target: a ``.db`` path or a ``postgresql://`` (``postgres://``) URL.
+
+    Returns
+    -------
+    bool
+        True when ``target`` starts with ``postgresql://`` or ``postgres://``.
+
+    Examples
+    --------
+    >>> from aseleaf.sweep.db import is_postgres
+    >>> is_postgres("postgresql://me@host:5432/leaf"), is_postgres("results.db")
+    (True, False)
+    """
     return str(target).startswith(POSTGRES)
 
 
 def connect(target: str | Path, must_exist: bool = False):
     """An ase.db database for TARGET, reachable now, or an :class:`InputError` saying why.
 
-    ``must_exist``: a SQLite file that is not there is an error (for commands that read
-    one), not a new empty database.
+    Parameters
+    ----------
+    target : str or pathlib.Path
+        A SQLite file ending in ``.db`` (its folder must exist), or a
+        ``postgresql://user@host:port/dbname`` URL.
+    must_exist : bool, optional
+        A SQLite file that is not there is an error (for commands that read one), not a
+        new empty database.
+
+    Returns
+    -------
+    ase.db.core.Database
+        The connected database (SQLite without ase.db's lock file).
+
+    Raises
+    ------
+    InputError
+        If the PostgreSQL backend is missing or the server cannot be reached, or the
+        SQLite path does not end in ``.db``, its folder (or, with ``must_exist``, the
+        file) does not exist, or it is not a readable ase.db file.
     """
     from ase.db import connect as ase_connect
 
@@ -80,7 +116,18 @@ def connect(target: str | Path, must_exist: bool = False):
 
 
 def done_points(db) -> set[str]:
-    """The ``point`` hashes of every row with status "done"."""
+    """The ``point`` hashes of every row with status "done".
+
+    Parameters
+    ----------
+    db : ase.db.core.Database
+        A database from :func:`connect`.
+
+    Returns
+    -------
+    set of str
+        The :func:`~aseleaf.sweep.spec.point_hash` of each finished point.
+    """
     return {row.get("point") for row in db.select(status="done")}
 
 
@@ -109,7 +156,26 @@ def _flat(measures: dict[str, Any]) -> dict[str, Any]:
 
 def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
     """Write ``point``'s row from a :func:`aseleaf.sweep.point.run_point` result, replacing any
-    earlier row of the same point (a failed one being retried) in one transaction."""
+    earlier row of the same point (a failed one being retried) in one transaction.
+
+    Parameters
+    ----------
+    db : ase.db.core.Database
+        A database from :func:`connect`.
+    sweep : Sweep
+        The sweep the point belongs to (its name is the row's ``sweep``).
+    point : Point
+        The point.
+    result : dict
+        What :func:`~aseleaf.sweep.point.run_point` returned: ``status`` and, as
+        available, ``converged``, ``steps``, ``wall_s``, ``measures``, ``stages``,
+        ``error`` and ``atoms``.
+
+    Returns
+    -------
+    int
+        The id of the new row.
+    """
     from ase import Atoms
 
     kvp = {"point": point.hash, "sweep": sweep.name, "status": result["status"]}
@@ -143,7 +209,18 @@ def write_result(db, sweep: Sweep, point: Point, result: dict[str, Any]) -> int:
 
 def update_measures(db, row_id: int, measures: dict[str, Any]) -> None:
     """Replace the measures of row ``row_id`` (its key-value pairs and data) with ``measures``,
-    in one transaction."""
+    in one transaction.
+
+    Parameters
+    ----------
+    db : ase.db.core.Database
+        A database from :func:`connect`.
+    row_id : int
+        The row's id.
+    measures : dict
+        The new measures (:func:`~aseleaf.sweep.point.measures`); tables (lists of dicts)
+        go only into the row's data.
+    """
     row = db.get(id=row_id)
     data = dict(row.data)
     data["measures"] = json.loads(json.dumps(measures, default=str))
@@ -153,7 +230,26 @@ def update_measures(db, row_id: int, measures: dict[str, Any]) -> None:
 
 
 def rows(db, query: str | None = None) -> list[dict[str, Any]]:
-    """The key-value pairs (and ``energy``) of every "done" row matching an ase.db query."""
+    """The key-value pairs (and ``energy``) of every "done" row matching an ase.db query.
+
+    Parameters
+    ----------
+    db : ase.db.core.Database
+        A database from :func:`connect`.
+    query : str or None, optional
+        An ase.db query, e.g. ``"sweep=flower_k,sheet_layers=2"``; None: every row.
+
+    Returns
+    -------
+    list of dict
+        One dict a row: its key-value pairs, ``energy`` (𝒦a³, if the row has one) and
+        ``natoms``.
+
+    Raises
+    ------
+    InputError
+        If ase.db cannot parse ``query``.
+    """
     try:
         found = list(db.select(query or None, status="done"))
     except (ValueError, KeyError) as exc:
@@ -176,6 +272,37 @@ def aggregate(table: list[dict[str, Any]], x: str, y: str, by: str | None = None
     With ``lowest`` (a key, e.g. ``energy``), each group gives the ``y`` of its row of
     lowest ``lowest`` instead (mean = min = max, std 0; n still counts the group's rows):
     the lowest of several starts of one point.
+
+    Parameters
+    ----------
+    table : list of dict
+        Rows, as from :func:`rows`; rows missing ``x``, ``y`` (or ``lowest``) are skipped.
+    x, y : str
+        The keys of the abscissa and of the value aggregated.
+    by : str or None, optional
+        A key whose values split the rows into series.
+    lowest : str or None, optional
+        A key to rank each group's rows by, as above.
+
+    Returns
+    -------
+    list of dict
+        One dict a group, keys ``by``, ``x``, ``mean``, ``min``, ``max``, ``std``
+        (sample standard deviation, 0 for one row) and ``n``, sorted by ``by`` (numbers
+        first) then ``x``.
+
+    Raises
+    ------
+    InputError
+        If ``table`` is empty, or ``x``, ``y``, ``by`` or ``lowest`` is not a key of it.
+
+    Examples
+    --------
+    >>> from aseleaf.sweep.db import aggregate
+    >>> table = [{"metric_R": 20.0, "energy": 1.5}, {"metric_R": 20.0, "energy": 1.0},
+    ...          {"metric_R": 30.0, "energy": 2.0}]
+    >>> [(g["x"], g["mean"], g["n"]) for g in aggregate(table, "metric_R", "energy")]
+    [(20.0, 1.25, 2), (30.0, 2.0, 1)]
     """
     if not table:
         raise InputError("no finished rows to plot (status=done) in this database or query")

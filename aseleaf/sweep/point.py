@@ -35,12 +35,29 @@ def run_point(config: RunConfig, stability: bool = False,
     (:func:`aseleaf.stages.run_stages`); ``energy``, ``fmax``, ``converged`` and the
     measures are the final state's, ``steps`` the sum over the stages, and with
     stages, ``stages`` one record a stage (a named one with the measures at its
-    end). With ``stability``, the measures hold ``lambda_min``, the lowest non-rigid
-    eigenvalue of the Hessian (𝒦/a), and ``minimum`` (False: a saddle)
-    (:func:`aseleaf.stability.stability`). ``folder``: where the stages' trajectories
-    and checkpoints go, resumed from if a stopped sweep left them there (default: a
-    temporary folder). Never raises for a failed run: ``status`` is then "failed"
-    and ``error`` the exception's type, message and last frame.
+    end).
+
+    Parameters
+    ----------
+    config : RunConfig
+        The point's validated config.
+    stability : bool, optional
+        The measures also hold ``lambda_min``, the lowest non-rigid eigenvalue of the
+        Hessian (𝒦/a), and ``minimum`` (False: a saddle)
+        (:func:`aseleaf.stability.stability`).
+    folder : str or pathlib.Path or None, optional
+        Where the stages' trajectories and checkpoints go, resumed from if a stopped
+        sweep left them there (default: a temporary folder).
+
+    Returns
+    -------
+    dict
+        ``status`` "done", ``atoms`` (a copy with its energy and forces in a
+        single-point calculator), ``converged``, ``fmax`` (𝒦a²), ``steps``, ``energy``
+        (𝒦a³), ``wall_s`` (s), ``measures`` (:func:`measures`) and, with stages,
+        ``stages``. Never raises for a failed run: ``status`` is then "failed",
+        ``error`` the exception's type, message and last frame, with ``atoms`` (None
+        if the sheet was not built) and ``wall_s``.
     """
     from ..errors import RelaxDiverged
 
@@ -125,8 +142,23 @@ def measures(atoms, trajectories=None, stability: bool = False) -> dict[str, Any
     ``E_stretching``, ``E_bending``, ``E_remainder``, ``E_interlayer``
     (:func:`aseleaf.plate.energy_split`), ``thickness`` (:func:`aseleaf.plate.thickness`)
     and, with the edge at y = 0 (``origin="edge"``), the waves of
-    :func:`aseleaf.generations.edge_waves`. ``stability``: ``lambda_min`` and
-    ``minimum`` of :func:`aseleaf.stability.stability`.
+    :func:`aseleaf.generations.edge_waves`.
+
+    Parameters
+    ----------
+    atoms : ase.Atoms
+        A relaxed sheet with a :class:`~aseleaf.calculator.LeafCalculator` attached.
+    trajectories : str or pathlib.Path or list of tuple, optional
+        For a cylinder: a trajectory path, or (path, first step) pairs of the stages in
+        order, read for the onset of ripples; None: no ``onset_*`` measures.
+    stability : bool, optional
+        Add ``lambda_min`` (𝒦/a) and ``minimum`` of :func:`aseleaf.stability.stability`.
+
+    Returns
+    -------
+    dict of str to Any
+        The measures above (for a cylinder also ``bound_mid`` and ``splay``); empty for
+        a sheet neither a cylinder nor x-periodic, without ``stability``.
     """
     sheet = atoms.calc.parameters["sheet"]
     out: dict[str, Any] = {}

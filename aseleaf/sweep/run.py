@@ -37,7 +37,15 @@ SCHEDULER_TIMEOUT = "10s"
 
 
 def worker_threads() -> dict[str, Any]:
-    """What a worker runs with: its thread variables, Numba's threads, each BLAS pool's."""
+    """What a worker runs with: its thread variables, Numba's threads, each BLAS pool's.
+
+    Returns
+    -------
+    dict
+        ``env`` (each variable of :data:`WORKER_ENV` to its value here, or None),
+        ``numba`` (Numba's thread count) and ``blas`` (the thread count of each BLAS
+        pool loaded, a list of int).
+    """
     import numba
     from threadpoolctl import threadpool_info
 
@@ -48,7 +56,21 @@ def worker_threads() -> dict[str, Any]:
 
 @dataclass
 class SweepReport:
-    """How a sweep went: points in all, skipped as already done, done and failed now."""
+    """How a sweep went: points in all, skipped as already done, done and failed now.
+
+    Parameters
+    ----------
+    total : int
+        The sweep's points.
+    skipped : int
+        Points already done in the database (or repeating the config of another point).
+    done, failed : int, optional
+        Points finished and failed in this run.
+    errors : list of str, optional
+        The errors of the failed points.
+    wall_s : float, optional
+        The run's wall time, in s.
+    """
 
     total: int
     skipped: int
@@ -59,7 +81,19 @@ class SweepReport:
 
 
 def local_cluster(workers: int | None):
-    """A LocalCluster of ``workers`` processes (default: the cores), one thread each."""
+    """A LocalCluster of ``workers`` processes (default: the cores), one thread each.
+
+    Parameters
+    ----------
+    workers : int or None
+        The number of worker processes; None (or 0): ``os.cpu_count()``.
+
+    Returns
+    -------
+    distributed.LocalCluster
+        The cluster, its workers started with :data:`WORKER_ENV` (one thread for Numba
+        and BLAS) and no dashboard port fixed; the caller closes it.
+    """
     import logging
 
     import dask
@@ -92,7 +126,28 @@ def _client(workers: int | None, scheduler: str | None):
 def checkpoint_folder(target: str, scheduler: str | None = None) -> Path | None:
     """Where the points in flight keep their checkpoints by default: next to a SQLite
     TARGET, ``results.db`` -> ``results.points/``; none for PostgreSQL or a --scheduler
-    (whose workers may not see this machine's files)."""
+    (whose workers may not see this machine's files).
+
+    Parameters
+    ----------
+    target : str
+        The ``--db`` target: a SQLite path or a PostgreSQL URL.
+    scheduler : str or None, optional
+        The ``--scheduler`` address, if the points run on a remote Dask scheduler.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The folder (not created here), or None.
+
+    Examples
+    --------
+    >>> from aseleaf.sweep.run import checkpoint_folder
+    >>> checkpoint_folder("out/results.db").as_posix()
+    'out/results.points'
+    >>> checkpoint_folder("out/results.db", scheduler="tcp://host:8786") is None
+    True
+    """
     if scheduler is not None or sweep_db.is_postgres(str(target)):
         return None
     return Path(target).with_suffix(".points")
@@ -114,10 +169,35 @@ def run_sweep(sweep: Sweep, target: str, workers: int | None = None,
               checkpoints: str | Path | None | bool = True) -> SweepReport:
     """Run every point of ``sweep`` not yet done in TARGET; see the module docstring.
 
-    ``checkpoints``: True for :func:`checkpoint_folder`, a folder, or False/None for
-    none. Each point in flight checkpoints into its own sub-folder (its hash), so a
-    stopped sweep resumes those points where they were; the sub-folder is removed
-    once the point's row is written.
+    Parameters
+    ----------
+    sweep : Sweep
+        The validated sweep; points with the same config run once.
+    target : str
+        The ``--db`` target (:func:`aseleaf.sweep.db.connect`).
+    workers : int or None, optional
+        Worker processes of the local cluster (default: the cores); unused with
+        ``scheduler``.
+    scheduler : str or None, optional
+        Address of a running Dask scheduler to use instead of a local cluster.
+    progress : bool or None, optional
+        Show a progress bar on standard error; None: when it is a terminal.
+    checkpoints : bool or str or pathlib.Path or None, optional
+        True for :func:`checkpoint_folder`, a folder, or False/None for none. Each
+        point in flight checkpoints into its own sub-folder (its hash), so a stopped
+        sweep resumes those points where they were; the sub-folder is removed once the
+        point's row is written.
+
+    Returns
+    -------
+    SweepReport
+        How the sweep went.
+
+    Raises
+    ------
+    InputError
+        If Dask is not installed, the database cannot be opened, or the scheduler
+        cannot be reached.
     """
     require_dask()
     folder = (checkpoint_folder(target, scheduler) if checkpoints is True
@@ -151,7 +231,26 @@ def remeasure(sweep: Sweep, target: str, progress: bool | None = None) -> int:
     the measures of the final state are recomputed with the current code and replace
     the row's; those it cannot recompute from the state alone (``lambda_min`` and
     ``minimum``, the trajectory-based onset of a cylinder) keep their values. The
-    rows' states, energies and stages are left alone. Returns the rows updated.
+    rows' states, energies and stages are left alone.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The validated sweep whose points' rows are remeasured.
+    target : str
+        The ``--db`` target; a SQLite file must exist.
+    progress : bool or None, optional
+        Print a line to standard error after each row.
+
+    Returns
+    -------
+    int
+        The rows updated.
+
+    Raises
+    ------
+    InputError
+        If the database cannot be opened.
     """
     from ..loading import load
     from .point import measures

@@ -229,3 +229,17 @@ def test_api_reference_lists_every_public_module():
             public.add(name)
     assert public - listed == set(), "modules missing from docs/api/index.rst"
     assert listed - public == set(), "docs/api/index.rst lists modules that are not public"
+
+
+def test_every_public_function_and_class_has_its_numpydoc_sections():
+    """docs/docstring_sections.py: a public definition that takes arguments has a Parameters
+    section, one that returns a value a Returns section (issue 23: none lacks one)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("docstring_sections",
+                                                  ROOT / "docs" / "docstring_sections.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    lacking = {str(p.relative_to(ROOT)): mod.missing(p)
+               for p in sorted((ROOT / "aseleaf").rglob("*.py"))}
+    assert {k: v for k, v in lacking.items() if v} == {}

@@ -256,6 +256,7 @@ def test_membrane_generations_example_compares_starts(tmp_path, is_picture):
         example.main(["--out", str(tmp_path), "--waves", "9"])
 
 
+@pytest.mark.slow
 def test_contact_generations_example(tmp_path, is_picture, capsys):
     """examples/contact_generations.py: both sheets' energies and overlaps, the CSV, and by
     default each sheet's two largest modes at the edge in the plot."""

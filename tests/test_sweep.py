@@ -250,6 +250,7 @@ def target(request, tmp_path):
     return request.getfixturevalue("postgres")
 
 
+@pytest.mark.slow  # 8 s of Dask start-up; the fast subset keeps the sweep's unit tests
 def test_sweep_on_a_local_cluster_of_two(tmp_path, target, capsys, is_picture, local2):
     """SQLite: ``--workers 2`` starts its own cluster; PostgreSQL: the same cluster, shared."""
     path = write(tmp_path, SWEEP)

@@ -6,10 +6,10 @@ that imports the package (``import aseleaf``) depends on everything
 """
 
 import ast
-import importlib.util
 from pathlib import Path
 
 import pytest
+from scripts import load_script
 
 import aseleaf
 
@@ -19,16 +19,7 @@ MAX_LINES = 80
 RELAX_LINES = 60
 
 
-def _generator():
-    """docs/make_architecture.py, the one reader of the import graph."""
-    path = ROOT.parent / "docs" / "make_architecture.py"
-    spec = importlib.util.spec_from_file_location("make_architecture", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-make_architecture = _generator()
+make_architecture = load_script("docs/make_architecture.py")  # the reader of the import graph
 import_graph = make_architecture.import_graph
 
 

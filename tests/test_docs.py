@@ -6,13 +6,12 @@ where the source is at hand.
 """
 
 import ast
-import importlib.util
 import os
 import re
-import sys
 from pathlib import Path
 
 import pytest
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -160,11 +159,7 @@ def _paper_source() -> Path | None:
 
 
 def _make_equations():
-    spec = importlib.util.spec_from_file_location("make_equations", DOCS / "make_equations.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up here
-    spec.loader.exec_module(module)
-    return module
+    return load_script("docs/make_equations.py")
 
 
 def test_table_is_what_the_script_writes_from_the_paper():
@@ -234,12 +229,7 @@ def test_api_reference_lists_every_public_module():
 def test_every_public_function_and_class_has_its_numpydoc_sections():
     """docs/docstring_sections.py: a public definition that takes arguments has a Parameters
     section, one that returns a value a Returns section (issue 23: none lacks one)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("docstring_sections",
-                                                  ROOT / "docs" / "docstring_sections.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("docs/docstring_sections.py")
     lacking = {str(p.relative_to(ROOT)): mod.missing(p)
                for p in sorted((ROOT / "aseleaf").rglob("*.py"))}
     assert {k: v for k, v in lacking.items() if v} == {}

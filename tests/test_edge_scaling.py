@@ -1,22 +1,19 @@
 """examples/edge_scaling: the analysis of the edge sweeps (issue 24) on known inputs, and end
 to end on a small database written by the sweep's own point runner."""
 
-import importlib.util
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from scripts import load_script
 
 ROOT = Path(__file__).parents[1] / "examples" / "edge_scaling"
 
 
 def _module(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(ROOT / f"{name}.py")
 
 
 @pytest.fixture(scope="module")

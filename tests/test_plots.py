@@ -5,6 +5,7 @@ import sys
 
 import numpy as np
 import pytest
+from scripts import load_script
 
 import aseleaf
 from aseleaf import plots
@@ -239,13 +240,8 @@ def test_membrane_setup_stops_on_a_signal_and_resumes(tmp_path, monkeypatch):
 def test_membrane_generations_example_compares_starts(tmp_path, is_picture):
     """examples/membrane_generations.py --quick: one row per start, energies, the plot."""
     import csv
-    import importlib.util
-    from pathlib import Path
 
-    path = Path(__file__).parents[1] / "examples" / "membrane_generations.py"
-    spec = importlib.util.spec_from_file_location("membrane_generations", path)
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
+    example = load_script("examples/membrane_generations.py")
     example.main(["--out", str(tmp_path), "--quick", "--waves", "3,1", "1,1"])
     rows = list(csv.DictReader(open(tmp_path / "generations.csv")))
     assert [r["name"] for r in rows] == ["waves_3_1", "waves_1_1", "ramp"]
@@ -261,13 +257,8 @@ def test_contact_generations_example(tmp_path, is_picture, capsys):
     """examples/contact_generations.py: both sheets' energies and overlaps, the CSV, and by
     default each sheet's two largest modes at the edge in the plot."""
     import csv
-    import importlib.util
-    from pathlib import Path
 
-    path = Path(__file__).parents[1] / "examples" / "contact_generations.py"
-    spec = importlib.util.spec_from_file_location("contact_generations", path)
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
+    example = load_script("examples/contact_generations.py")
     trajs = []
     for contact, modes in ((None, [(3, 0.7, 4.0), (1, 0.3, 8.0)]), (True, [(2, 0.7, 4.0)])):
         at = aseleaf.strip(48, 8, "0.7*exp(-y/4) + 0.3*exp(-y/8)", period=8.0, origin="edge",

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import pytest
+from scripts import load_script
 
 from aseleaf.cli import main
 from aseleaf.errors import InputError
@@ -643,12 +644,7 @@ def test_the_example_sweep_files_are_valid():
     assert {k: len(v.points) for k, v in edge.items()} == {"edge_box": 24, "edge_ell": 24,
                                                            "edge_s": 34, "edge_t": 48}
     assert all(v.stability for v in edge.values())
-    import importlib.util  # the files are what their generator writes today
-
-    spec = importlib.util.spec_from_file_location("make_sweeps",
-                                                  root / "edge_scaling" / "make_sweeps.py")
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
+    gen = load_script("examples/edge_scaling/make_sweeps.py")  # what it writes today
     for name, sweep in edge.items():
         cols = gen.points(gen.SWEEPS[name])
         assert [p.values for p in sweep.points] == [dict(zip(cols, v, strict=True))
@@ -665,15 +661,11 @@ def test_the_example_sweep_files_are_valid():
 def test_flower_compare_finds_each_row_of_the_csv_and_reports_what_differs(tmp_path, capsys):
     """examples/flower_sweep/compare.py: database rows against the serial script's CSV."""
     import csv as _csv
-    import importlib.util
 
     from ase import Atoms
     from ase.db import connect
 
-    spec = importlib.util.spec_from_file_location(
-        "flower_compare", Path(__file__).parents[1] / "examples" / "flower_sweep" / "compare.py")
-    compare = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(compare)
+    compare = load_script("examples/flower_sweep/compare.py", "flower_compare")
     fields = ["series", "k", "nx", "ny", "layers", "seed", "ripples", "onset_ripples",
               "deep_ripples", "energy"]
     table = [["R", 0.5, 48, 12, 2, 0, 3, 20, 4, 2.61359],

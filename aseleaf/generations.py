@@ -157,9 +157,13 @@ def generations(atoms, floor: float = FLOOR, min_rows: int = MIN_ROWS) -> list[G
     InputError
         If the sheet is not an x-periodic strip, or ``min_rows`` is not a whole number ≥ 1.
     """
+    return _runs(dominant_modes(atoms, floor), min_rows)
+
+
+def _runs(rows: dict[str, np.ndarray], min_rows: int) -> list[Generation]:
+    """The generations of :func:`dominant_modes`'s ``rows``."""
     if not (isinstance(min_rows, int) and min_rows >= 1):
         raise InputError(f"min_rows must be a whole number ≥ 1, got {min_rows!r}")
-    rows = dominant_modes(atoms, floor)
     m_j, y_j, amp_j = rows["m"], rows["y"], rows["amplitude"]
     runs: list[list[int]] = []  # [m, first, last]
     for j, m in enumerate(m_j):
@@ -210,10 +214,11 @@ def edge_waves(atoms, floor: float = FLOOR, min_rows: int = MIN_ROWS) -> dict[st
     InputError
         If the sheet is not an x-periodic strip, or ``min_rows`` is not a whole number ≥ 1.
     """
-    gens = generations(atoms, floor, min_rows)
-    y_j, pos_ji3 = _rows(atoms)
+    rows = dominant_modes(atoms, floor)  # the spectrum once, for the edge and the runs
+    gens = _runs(rows, min_rows)
+    _, pos_ji3 = _rows(atoms)
     d_i2 = pos_ji3[0, :, 1:] - pos_ji3[0, :, 1:].mean(axis=0)
-    m0 = int(dominant_modes(atoms, floor)["m"][0])
+    m0 = int(rows["m"][0])
     period = float(atoms.cell[0, 0])
     return {"edge_mode": m0, "edge_wavelength": period / m0 if m0 else None,
             "edge_amplitude": float(np.sqrt((d_i2**2).sum(axis=1)).max()),
